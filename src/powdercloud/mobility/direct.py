@@ -1,0 +1,119 @@
+"""Direct O(N^2) mobility product, compiled with numba and run on all threads.
+
+Each unordered pair is visited once and serves both directions (the hydrodynamic sum is symmetric
+in i and j up to the radii in the coefficients).  Rows are dealt to threads in mirrored pairs
+``(q, N-1-q)`` so every thread does the same number of pair interactions; each thread accumulates
+into its own buffer and the buffers are summed in a fixed order, so results are bit-reproducible
+for a given thread count.  Arrays are handled component-major (D, N) so the inner loop over j is
+contiguous and vectorises.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Callable
+
+import numba
+import numpy as np
+from numba import prange
+from numpy.typing import NDArray
+
+from .kernels import KERNEL_COEFFICIENTS
+
+__all__ = ["direct_product"]
+
+_INV_6PI = 1.0 / (6.0 * math.pi)
+
+
+def _build(coefficients: Callable, dim: int) -> Callable:
+    """Compile the pair sum of one kernel for one dimension (``dim`` is a compile-time constant)."""
+
+    three = dim == 3  # compile-time constant: the z terms vanish from the 2D code
+
+    @numba.njit(inline="always", fastmath=True, error_model="numpy")
+    def row(i, pos, radii, forces, acc):
+        # Slices starting at i + 1 give loop indices LLVM can prove non-negative, which lets it
+        # vectorise the loop (with a bare ``range(i + 1, n)`` it cannot, and runs 4x slower).
+        m = pos.shape[1] - i - 1
+        x, y, z = pos[0, i + 1 :], pos[1, i + 1 :], pos[dim - 1, i + 1 :]
+        fx, fy, fz = forces[0, i + 1 :], forces[1, i + 1 :], forces[dim - 1, i + 1 :]
+        ux, uy, uz = acc[0, i + 1 :], acc[1, i + 1 :], acc[dim - 1, i + 1 :]
+        aj = radii[i + 1 :]
+        ai = radii[i]
+        xi, yi, zi = pos[0, i], pos[1, i], pos[dim - 1, i] if three else 0.0
+        fxi, fyi, fzi = forces[0, i], forces[1, i], forces[dim - 1, i] if three else 0.0
+        vx = vy = vz = 0.0
+        for j in range(m):
+            dx = xi - x[j]
+            dy = yi - y[j]
+            dz = zi - z[j] if three else 0.0
+            fzj = fz[j] if three else 0.0
+            a_ij, b_ij, a_ji, b_ji = coefficients(dx * dx + dy * dy + dz * dz, ai, aj[j])
+            pj = b_ij * (dx * fx[j] + dy * fy[j] + dz * fzj)
+            pi = b_ji * (dx * fxi + dy * fyi + dz * fzi)
+            vx += a_ij * fx[j] + pj * dx
+            vy += a_ij * fy[j] + pj * dy
+            ux[j] += a_ji * fxi + pi * dx
+            uy[j] += a_ji * fyi + pi * dy
+            if three:
+                vz += a_ij * fzj + pj * dz
+                uz[j] += a_ji * fzi + pi * dz
+        acc[0, i] += vx
+        acc[1, i] += vy
+        if three:
+            acc[2, i] += vz
+
+    @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+    def product(pos, radii, forces, n_threads):
+        n = pos.shape[1]
+        buf = np.empty((n_threads, dim, n))
+        half = (n + 1) // 2
+        for t in prange(n_threads):
+            acc = buf[t]
+            acc[:] = 0.0
+            for q in range(t * half // n_threads, (t + 1) * half // n_threads):
+                row(q, pos, radii, forces, acc)
+                if n - 1 - q != q:
+                    row(n - 1 - q, pos, radii, forces, acc)
+        out = np.empty((dim, n))
+        for i in prange(n):
+            inv = _INV_6PI / radii[i]
+            for k in range(dim):
+                s = forces[k, i] * inv
+                for t in range(n_threads):
+                    s += buf[t, k, i]
+                out[k, i] = s
+        return out
+
+    return product
+
+
+@cache
+def _compiled(kernel: str, dim: int) -> Callable:
+    return _build(KERNEL_COEFFICIENTS[kernel], dim)
+
+
+def direct_product(
+    positions: NDArray[np.float64], radii: NDArray[np.float64], forces: NDArray[np.float64], kernel: str
+) -> NDArray[np.float64]:
+    """Velocities ``v_i = F_i / (6 pi a_i) + sum_{j != i} M_ij F_j`` (dimensionless), by direct summation.
+
+    Parameters
+    ----------
+    positions, forces : ndarray, shape (N, D)
+        Validated, float64.
+    radii : ndarray, shape (N,)
+    kernel : {"paper", "rpy", "none"}
+
+    Returns
+    -------
+    ndarray, shape (N, D)
+    """
+    if kernel == "none":
+        return forces * (_INV_6PI / radii)[:, None]
+    dim = positions.shape[1]
+    out = _compiled(kernel, dim)(
+        np.ascontiguousarray(positions.T), radii, np.ascontiguousarray(forces.T), numba.get_num_threads()
+    )
+    return out.T

@@ -1,0 +1,65 @@
+"""Pair mobility tensors, as scalar coefficient functions for the compiled back ends.
+
+Every kernel here has the form ``M_ij = A_ij I + B_ij d d`` with ``d = r_i - r_j``, so a pair
+contributes ``A_ij F_j + B_ij (d . F_j) d`` to the velocity of ``i``.  All quantities are
+dimensionless (lengths in a_p, viscosity 1): the self-mobility is ``1 / (6 pi a_i)`` and the Stokes
+prefactor is ``1 / (8 pi)`` (paper Eq. 9).
+
+Each function takes ``(r2, a_i, a_j)`` and returns ``(A_ij, B_ij, A_ji, B_ji)`` so that one visit of
+an unordered pair serves both directions.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+__all__ = ["paper_coefficients", "rpy_coefficients", "KERNEL_COEFFICIENTS"]
+
+_INV_8PI = 1.0 / (8.0 * math.pi)
+_INV_6PI = 1.0 / (6.0 * math.pi)
+
+
+@numba.njit(inline="always", fastmath=True, error_model="numpy")
+def paper_coefficients(r2, ai, aj):
+    """The paper's tensor, Eq. (3c): J = (1/r)[I + r̂r̂ + (2/3)(a_j/r)^2 (I - 3 r̂r̂)], source radius a_j.
+
+    For unequal radii this is not symmetric: the velocity induced at i uses the radius of j only.
+    """
+    inv_r2 = 1.0 / r2
+    c = _INV_8PI * math.sqrt(inv_r2)
+    cj = 2.0 / 3.0 * aj * aj * inv_r2
+    ci = 2.0 / 3.0 * ai * ai * inv_r2
+    return c * (1.0 + cj), c * (1.0 - 3.0 * cj) * inv_r2, c * (1.0 + ci), c * (1.0 - 3.0 * ci) * inv_r2
+
+
+@numba.njit(inline="always", fastmath=True, error_model="numpy")
+def rpy_coefficients(r2, ai, aj):
+    """Rotne-Prager-Yamakawa tensor for unequal spheres with its overlap branches (Zuk et al. 2014).
+
+    Far (r > a_i + a_j): (1/8πr)[(1 + (a_i²+a_j²)/(3r²)) I + (1 - (a_i²+a_j²)/r²) r̂r̂].
+    Overlapping (|a_i - a_j| < r <= a_i + a_j):
+    (1/(6π a_i a_j)) [(16r³(a_i+a_j) - ((a_i-a_j)² + 3r²)²)/(32r³) I + 3((a_i-a_j)² - r²)²/(32r³) r̂r̂].
+    Engulfed (r <= |a_i - a_j|): I / (6π max(a_i, a_j)).  The tensor is symmetric: A_ij = A_ji.
+    """
+    r = math.sqrt(r2)
+    if r > ai + aj:
+        inv_r2 = 1.0 / r2
+        c = _INV_8PI / r
+        s = (ai * ai + aj * aj) * inv_r2
+        a = c * (1.0 + s / 3.0)
+        b = c * (1.0 - s) * inv_r2
+    elif r > abs(ai - aj):
+        diff2 = (ai - aj) * (ai - aj)
+        c = _INV_6PI / (ai * aj * 32.0 * r2 * r)
+        a = c * (16.0 * r2 * r * (ai + aj) - (diff2 + 3.0 * r2) ** 2)
+        b = c * 3.0 * (diff2 - r2) ** 2 / r2
+    else:
+        a = _INV_6PI / max(ai, aj)
+        b = 0.0
+    return a, b, a, b
+
+
+KERNEL_COEFFICIENTS = {"paper": paper_coefficients, "rpy": rpy_coefficients}
+"""Coefficient function of each pair kernel; the kernel "none" has no pair term."""

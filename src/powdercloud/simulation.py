@@ -1,0 +1,226 @@
+"""The run loop: a state advanced by an integrator, with frames handed to writers on a schedule.
+
+Frames fall on exact multiples of the frame interval: the step is shortened, if needed, to divide
+the interval.  Everything inside is dimensionless (paper §4.4); :func:`simulate` takes and returns SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .integrate import ExplicitEuler, Integrator
+from .model import Model
+from .params import PhysicalParams
+from .setups import Configuration
+
+__all__ = ["Frame", "Trajectory", "Simulation", "simulate", "INTEGRATORS", "default_dt"]
+
+INTEGRATORS: dict[str, type[Integrator]] = {"euler": ExplicitEuler}
+
+# Largest stable explicit-Euler step measured per plane (benchmarks/stability.py; docs/performance.md),
+# in units of mu a_p / k_n.  DEFAULT_SAFETY of it is used.
+EULER_STABLE_DT = {"xy": 20.0, "xz": 8.0, "xyz": 8.0}
+DEFAULT_SAFETY = 0.5
+
+
+def default_dt(plane: str, integrator: str = "euler") -> float:
+    """Default time step for ``plane`` [units of mu a_p / k_n]."""
+    return DEFAULT_SAFETY * EULER_STABLE_DT[plane]
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One saved instant (dimensionless).
+
+    Attributes
+    ----------
+    step : int
+        Number of steps taken.
+    time : float
+        Time in units of mu a_p / k_n.
+    positions, velocities : ndarray, shape (N, D)
+        In units of a_p and k_n / mu.
+    max_overlap : float
+        Largest overlap at this instant [a_p].
+    """
+
+    step: int
+    time: float
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    max_overlap: float
+
+
+@dataclass
+class Trajectory:
+    """Frames of a run with what is needed to read them in SI.
+
+    Attributes
+    ----------
+    config : Configuration
+        The initial state (radii, plane).
+    params : PhysicalParams
+    frames : list of Frame
+    """
+
+    config: Configuration
+    params: PhysicalParams
+    frames: list[Frame] = field(default_factory=list)
+
+    def __call__(self, frame: Frame) -> None:  # a writer that keeps frames in memory
+        self.frames.append(frame)
+
+    @property
+    def times(self) -> NDArray[np.float64]:
+        """Frame times [s]."""
+        return np.array([f.time for f in self.frames]) * self.params.time_unit
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """Positions of every frame, shape (F, N, D) [m]."""
+        return np.stack([f.positions for f in self.frames]) * self.params.length_unit
+
+    @property
+    def velocities(self) -> NDArray[np.float64]:
+        """Velocities of every frame, shape (F, N, D) [m/s]."""
+        return np.stack([f.velocities for f in self.frames]) * self.params.velocity_unit
+
+    @property
+    def radii(self) -> NDArray[np.float64]:
+        """Particle radii [m]."""
+        return self.config.radii * self.params.length_unit
+
+
+Writer = Callable[[Frame], None]
+
+
+class Simulation:
+    """A configuration, its model and an integrator, advanced in time.
+
+    Parameters
+    ----------
+    config : Configuration
+        Initial state (dimensionless).
+    params : PhysicalParams
+        Physical parameters (give gamma and theta).
+    kernel : {"paper", "rpy", "none"}
+        Hydrodynamic kernel.
+    integrator : str
+        Name of a time stepper in :data:`INTEGRATORS`.
+    dt : float, optional
+        Time step in units of mu a_p / k_n; default :func:`default_dt`.
+    """
+
+    def __init__(
+        self,
+        config: Configuration,
+        params: PhysicalParams,
+        *,
+        kernel: str = "paper",
+        integrator: str = "euler",
+        dt: float | None = None,
+    ) -> None:
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {integrator!r}; choose one of {', '.join(INTEGRATORS)}")
+        self.config = config
+        self.params = params
+        self.model = Model.for_configuration(config, params, kernel)
+        self.integrator = INTEGRATORS[integrator](self.model, dt if dt is not None else default_dt(config.plane, integrator))
+        self.positions = np.array(config.positions, dtype=np.float64)
+        self.time = 0.0
+        self.step = 0
+
+    def frame(self) -> Frame:
+        """The current state as a frame (evaluates the exact velocities)."""
+        v = self.integrator.velocities(self.positions, self.time)
+        return Frame(self.step, self.time, self.positions.copy(), v.copy(), self.integrator.max_overlap)
+
+    def run(
+        self,
+        t_end: float,
+        frame_interval: float,
+        writers: Iterable[Writer] = (),
+        progress: Callable[[float], None] | None = None,
+    ) -> None:
+        """Advance to ``t_end`` (dimensionless), handing a frame to every writer at each multiple of
+        ``frame_interval`` (including the current time if it is the start of the run).
+
+        Parameters
+        ----------
+        t_end, frame_interval : float
+            In units of mu a_p / k_n.
+        writers : iterable of callables
+            Each receives every :class:`Frame`.
+        progress : callable, optional
+            Called with the current time after each frame.
+        """
+        if not (frame_interval > 0 and math.isfinite(frame_interval)):
+            raise ValueError(f"frame interval must be positive, got {frame_interval!r}")
+        writers = list(writers)
+        dt = self.integrator.dt
+        steps_per_frame = max(1, math.ceil(frame_interval / dt - 1e-9))
+        self.integrator.dt = frame_interval / steps_per_frame
+        n_frames = math.ceil(t_end / frame_interval - 1e-9)
+        first = round(self.time / frame_interval)
+        if self.step == 0:
+            self._emit(writers)
+        for k in range(first + 1, n_frames + 1):
+            for _ in range(steps_per_frame):
+                self.positions = self.integrator.step(self.positions, self.time)
+                self.step += 1
+                self.time += self.integrator.dt
+            self.time = k * frame_interval  # exact, free of accumulated rounding
+            self._emit(writers)
+            if progress is not None:
+                progress(self.time)
+
+    def _emit(self, writers: list[Writer]) -> None:
+        frame = self.frame()
+        for w in writers:
+            w(frame)
+
+
+def simulate(
+    config: Configuration,
+    params: PhysicalParams,
+    t_end: float,
+    frame_interval: float,
+    *,
+    kernel: str = "paper",
+    integrator: str = "euler",
+    dt: float | None = None,
+) -> Trajectory:
+    """Run ``config`` to ``t_end`` and return its frames.
+
+    Parameters
+    ----------
+    config : Configuration
+        Initial state, e.g. from :func:`powdercloud.setups.circle`.
+    params : PhysicalParams
+        Physical parameters in SI.
+    t_end : float
+        Simulated time [s].
+    frame_interval : float
+        Time between frames [s].
+    kernel : {"paper", "rpy", "none"}
+        Hydrodynamic kernel.
+    integrator : str
+        Time stepper name.
+    dt : float, optional
+        Time step [s]; default the measured stable step of the plane times a safety factor.
+
+    Returns
+    -------
+    Trajectory
+        Frames at 0, frame_interval, ... up to t_end; read them in SI through its properties.
+    """
+    unit = params.time_unit
+    sim = Simulation(config, params, kernel=kernel, integrator=integrator, dt=None if dt is None else dt / unit)
+    traj = Trajectory(config, params)
+    sim.run(t_end / unit, frame_interval / unit, writers=[traj])
+    return traj
