@@ -90,14 +90,17 @@ def pairs_within(positions: NDArray[np.floating], cutoff: float) -> NDArray[np.i
     Returns
     -------
     ndarray of int64, shape (P, 2)
-        The pairs, sorted by ``i`` and, for equal ``i``, in cell order.
+        The pairs in lexicographic order.  The order depends only on which pairs are listed, so
+        sums over touching pairs are bit-identical whatever positions the list was built at
+        (restarts rely on this).
     """
     if not cutoff > 0:
         raise ValueError(f"cutoff must be positive, got {cutoff!r}")
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     if len(positions) < 2:
         return np.empty((0, 2), dtype=np.int64)
-    return _pairs_within(positions, float(cutoff))
+    pairs = _pairs_within(positions, float(cutoff))
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
 
 
 @numba.njit(cache=True)
