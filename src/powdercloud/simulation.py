@@ -135,6 +135,31 @@ class Simulation:
         self.time = 0.0
         self.step = 0
 
+    def state(self) -> dict:
+        """Everything needed to continue this run exactly (for checkpoints); call it between frames.
+
+        Returns a dict with ``positions`` (copy, units of a_p), ``time`` (units of mu a_p / k_n),
+        ``step`` and ``integrator`` (:meth:`Integrator.state`).
+        """
+        return {
+            "positions": self.positions.copy(),
+            "time": self.time,
+            "step": self.step,
+            "integrator": self.integrator.state(),
+        }
+
+    def restore(self, state: dict) -> None:
+        """Continue from a :meth:`state` taken at a frame: the next :meth:`run` goes on bit for bit.
+
+        The velocities at the restored positions are evaluated once, as the frame written there did in
+        the original run, so the integrator's cache and counters match those of an uninterrupted run.
+        """
+        self.positions = np.array(state["positions"], dtype=np.float64)
+        self.time = float(state["time"])
+        self.step = int(state["step"])
+        self.integrator.velocities(self.positions, self.time)
+        self.integrator.restore(state["integrator"])
+
     def frame(self) -> Frame:
         """The current state as a frame (evaluates the exact velocities)."""
         v = self.integrator.velocities(self.positions, self.time)
