@@ -99,17 +99,20 @@ def area_fraction(config: Configuration, area: float) -> float:
 
 
 @numba.njit(cache=True)
-def _rsa(candidates, radii, lo, cell, ncell, wall, placed, count):
-    """Place particles ``count..`` at the first candidates that overlap nothing; return the new count."""
+def _rsa(candidates, radii, lo, cell, ncell, slots, wall, placed, count):
+    """Place particles ``count..`` at the first candidates that overlap nothing; return the new count.
+
+    ``slots`` must bound the number of non-overlapping particles whose centres share a cell.
+    """
     n, dim = placed.shape
-    grid = np.full((ncell[0] * ncell[1] * (ncell[2] if dim == 3 else 1), 8), -1, dtype=np.int64)
+    grid = np.full((ncell[0] * ncell[1] * (ncell[2] if dim == 3 else 1), slots), -1, dtype=np.int64)
     for k in range(count):  # re-index what is already placed
         key = 0
         stride = 1
         for d in range(dim):
             key += int((placed[k, d] - lo[d]) / cell) * stride
             stride *= ncell[d]
-        for s in range(8):
+        for s in range(slots):
             if grid[key, s] < 0:
                 grid[key, s] = k
                 break
@@ -138,7 +141,7 @@ def _rsa(candidates, radii, lo, cell, ncell, wall, placed, count):
                 stride *= ncell[d]
             if not inside:
                 continue
-            for s in range(8):
+            for s in range(slots):
                 k = grid[key, s]
                 if k < 0:
                     break
@@ -160,7 +163,7 @@ def _rsa(candidates, radii, lo, cell, ncell, wall, placed, count):
         for d in range(dim):
             key += ci[d] * stride
             stride *= ncell[d]
-        for s in range(8):
+        for s in range(slots):
             if grid[key, s] < 0:
                 grid[key, s] = count
                 break
@@ -203,6 +206,8 @@ def random_packing(
     ncell = np.maximum(1, np.ceil((hi - lo) / cell).astype(np.int64) + 1)
     if dim == 2:
         ncell = np.append(ncell, 1)
+    # centres closer than 2 r_min cannot share a cell, so at most (cell / (2 r_min) + 1)^D fit in one
+    slots = int((cell / (2.0 * float(radii.min())) + 1.0) ** dim) + 1
     placed = np.zeros((n, dim))
     count, tried, batch = 0, 0, max(4096, 8 * n)
     while count < n:
@@ -213,7 +218,7 @@ def random_packing(
             )
         points = rng.uniform(lo, hi, size=(batch, dim))
         points = points[inside(points)]
-        count = _rsa(points, radii, lo, cell, ncell, wall, placed, count)
+        count = _rsa(points, radii, lo, cell, ncell, slots, wall, placed, count)
         tried += batch
     return placed
 

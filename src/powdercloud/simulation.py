@@ -130,7 +130,10 @@ class Simulation:
         self.config = config
         self.params = params
         self.model = Model.for_configuration(config, params, kernel)
-        self.integrator = INTEGRATORS[integrator](self.model, dt if dt is not None else default_dt(config.plane, integrator))
+        self.dt = float(dt) if dt is not None else default_dt(config.plane, integrator)
+        """Requested time step (units of mu a_p / k_n); each run uses the largest step <= it that divides
+        its frame interval."""
+        self.integrator = INTEGRATORS[integrator](self.model, self.dt)
         self.positions = np.array(config.positions, dtype=np.float64)
         self.time = 0.0
         self.step = 0
@@ -172,8 +175,9 @@ class Simulation:
         writers: Iterable[Writer] = (),
         progress: Callable[[float], None] | None = None,
     ) -> None:
-        """Advance to ``t_end`` (dimensionless), handing a frame to every writer at each multiple of
-        ``frame_interval`` (including the current time if it is the start of the run).
+        """Advance to the last multiple of ``frame_interval`` not after ``t_end`` (dimensionless), handing
+        a frame to every writer at each multiple (and at t = 0 when the run starts).  A continued run
+        must sit on the grid of ``frame_interval``.
 
         Parameters
         ----------
@@ -186,12 +190,16 @@ class Simulation:
         """
         if not (frame_interval > 0 and math.isfinite(frame_interval)):
             raise ValueError(f"frame interval must be positive, got {frame_interval!r}")
-        writers = list(writers)
-        dt = self.integrator.dt
-        steps_per_frame = max(1, math.ceil(frame_interval / dt - 1e-9))
-        self.integrator.dt = frame_interval / steps_per_frame
-        n_frames = math.ceil(t_end / frame_interval - 1e-9)
         first = round(self.time / frame_interval)
+        if abs(first * frame_interval - self.time) > 1e-9 * max(frame_interval, self.time):
+            raise ValueError(
+                f"the run is at t = {self.time:.6g}, not on the frame grid of interval {frame_interval:.6g}; "
+                "continue it with the frame interval it was started with"
+            )
+        writers = list(writers)
+        steps_per_frame = max(1, math.ceil(frame_interval / self.dt - 1e-9))
+        self.integrator.dt = frame_interval / steps_per_frame  # divides the interval, never exceeds self.dt
+        n_frames = math.floor(t_end / frame_interval + 1e-9)  # the last frame is at or before t_end
         if self.step == 0:
             self._emit(writers)
         for k in range(first + 1, n_frames + 1):

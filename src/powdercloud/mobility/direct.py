@@ -19,50 +19,24 @@ import numpy as np
 from numba import prange
 from numpy.typing import NDArray
 
-from .kernels import KERNEL_COEFFICIENTS
+from .kernels import paper_coefficients, rpy_coefficients
 
 __all__ = ["direct_product"]
 
 _INV_6PI = 1.0 / (6.0 * math.pi)
 
 
-def _build(coefficients: Callable, dim: int) -> Callable:
-    """Compile the pair sum of one kernel for one dimension (``dim`` is a compile-time constant)."""
+def _build(kernel: str, dim: int) -> Callable:
+    """Compile the pair sum of one kernel for one dimension.
 
-    three = dim == 3  # compile-time constant: the z terms vanish from the 2D code
-
-    @numba.njit(inline="always", fastmath=True, error_model="numpy")
-    def row(i, pos, radii, forces, acc):
-        # Slices starting at i + 1 give loop indices LLVM can prove non-negative, which lets it
-        # vectorise the loop (with a bare ``range(i + 1, n)`` it cannot, and runs 4x slower).
-        m = pos.shape[1] - i - 1
-        x, y, z = pos[0, i + 1 :], pos[1, i + 1 :], pos[dim - 1, i + 1 :]
-        fx, fy, fz = forces[0, i + 1 :], forces[1, i + 1 :], forces[dim - 1, i + 1 :]
-        ux, uy, uz = acc[0, i + 1 :], acc[1, i + 1 :], acc[dim - 1, i + 1 :]
-        aj = radii[i + 1 :]
-        ai = radii[i]
-        xi, yi, zi = pos[0, i], pos[1, i], pos[dim - 1, i] if three else 0.0
-        fxi, fyi, fzi = forces[0, i], forces[1, i], forces[dim - 1, i] if three else 0.0
-        vx = vy = vz = 0.0
-        for j in range(m):
-            dx = xi - x[j]
-            dy = yi - y[j]
-            dz = zi - z[j] if three else 0.0
-            fzj = fz[j] if three else 0.0
-            a_ij, b_ij, a_ji, b_ji = coefficients(dx * dx + dy * dy + dz * dz, ai, aj[j])
-            pj = b_ij * (dx * fx[j] + dy * fy[j] + dz * fzj)
-            pi = b_ji * (dx * fxi + dy * fyi + dz * fzi)
-            vx += a_ij * fx[j] + pj * dx
-            vy += a_ij * fy[j] + pj * dy
-            ux[j] += a_ji * fxi + pi * dx
-            uy[j] += a_ji * fyi + pi * dy
-            if three:
-                vz += a_ij * fzj + pj * dz
-                uz[j] += a_ji * fzi + pi * dz
-        acc[0, i] += vx
-        acc[1, i] += vy
-        if three:
-            acc[2, i] += vz
+    The closure holds only plain constants (numba freezes them, so the dead branches vanish), and the
+    kernels are reached as module globals: a closure over a dispatcher would get a new cache key in
+    every process and be recompiled each time.
+    """
+    three = dim == 3  # the z terms vanish from the 2D code
+    paper = kernel == "paper"
+    if kernel not in ("paper", "rpy"):
+        raise ValueError(f"no direct pair sum for kernel {kernel!r}")
 
     @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
     def product(pos, radii, forces, n_threads):
@@ -73,9 +47,44 @@ def _build(coefficients: Callable, dim: int) -> Callable:
             acc = buf[t]
             acc[:] = 0.0
             for q in range(t * half // n_threads, (t + 1) * half // n_threads):
-                row(q, pos, radii, forces, acc)
-                if n - 1 - q != q:
-                    row(n - 1 - q, pos, radii, forces, acc)
+                for side in range(2):
+                    i = q if side == 0 else n - 1 - q
+                    if side == 1 and i == q:
+                        break
+                    # Slices starting at i + 1 give loop indices LLVM can prove non-negative, which
+                    # lets it vectorise the loop (with a bare range(i + 1, n) it cannot: 4x slower).
+                    m = n - i - 1
+                    x, y, z = pos[0, i + 1 :], pos[1, i + 1 :], pos[dim - 1, i + 1 :]
+                    fx, fy, fz = forces[0, i + 1 :], forces[1, i + 1 :], forces[dim - 1, i + 1 :]
+                    ux, uy, uz = acc[0, i + 1 :], acc[1, i + 1 :], acc[dim - 1, i + 1 :]
+                    aj = radii[i + 1 :]
+                    ai = radii[i]
+                    xi, yi, zi = pos[0, i], pos[1, i], pos[dim - 1, i] if three else 0.0
+                    fxi, fyi, fzi = forces[0, i], forces[1, i], forces[dim - 1, i] if three else 0.0
+                    vx = vy = vz = 0.0
+                    for j in range(m):
+                        dx = xi - x[j]
+                        dy = yi - y[j]
+                        dz = zi - z[j] if three else 0.0
+                        fzj = fz[j] if three else 0.0
+                        r2 = dx * dx + dy * dy + dz * dz
+                        if paper:
+                            a_ij, b_ij, a_ji, b_ji = paper_coefficients(r2, ai, aj[j])
+                        else:
+                            a_ij, b_ij, a_ji, b_ji = rpy_coefficients(r2, ai, aj[j])
+                        pj = b_ij * (dx * fx[j] + dy * fy[j] + dz * fzj)
+                        pi = b_ji * (dx * fxi + dy * fyi + dz * fzi)
+                        vx += a_ij * fx[j] + pj * dx
+                        vy += a_ij * fy[j] + pj * dy
+                        ux[j] += a_ji * fxi + pi * dx
+                        uy[j] += a_ji * fyi + pi * dy
+                        if three:
+                            vz += a_ij * fzj + pj * dz
+                            uz[j] += a_ji * fzi + pi * dz
+                    acc[0, i] += vx
+                    acc[1, i] += vy
+                    if three:
+                        acc[2, i] += vz
         out = np.empty((dim, n))
         for i in prange(n):
             inv = _INV_6PI / radii[i]
@@ -89,10 +98,7 @@ def _build(coefficients: Callable, dim: int) -> Callable:
     return product
 
 
-@cache
-def _compiled(kernel: str, dim: int) -> Callable:
-    return _build(KERNEL_COEFFICIENTS[kernel], dim)
-
+_compiled = cache(_build)
 
 def direct_product(
     positions: NDArray[np.float64], radii: NDArray[np.float64], forces: NDArray[np.float64], kernel: str

@@ -15,7 +15,7 @@ import math
 
 import numba
 
-__all__ = ["paper_coefficients", "rpy_coefficients", "KERNEL_COEFFICIENTS"]
+__all__ = ["paper_coefficients", "rpy_coefficients"]
 
 _INV_8PI = 1.0 / (8.0 * math.pi)
 _INV_6PI = 1.0 / (6.0 * math.pi)
@@ -59,7 +59,3 @@ def rpy_coefficients(r2, ai, aj):
         a = _INV_6PI / max(ai, aj)
         b = 0.0
     return a, b, a, b
-
-
-KERNEL_COEFFICIENTS = {"paper": paper_coefficients, "rpy": rpy_coefficients}
-"""Coefficient function of each pair kernel; the kernel "none" has no pair term."""
