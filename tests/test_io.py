@@ -1,0 +1,224 @@
+"""Run-folder files: checkpoints (atomic, checksummed), GSD layout and truncation, observables, read_run."""
+
+from __future__ import annotations
+
+import errno
+import os
+
+import gsd.fl
+import gsd.hoomd
+import numpy as np
+import pytest
+
+from powdercloud import io as rio
+from powdercloud.params import PhysicalParams
+from powdercloud.setups import Configuration
+from powdercloud.simulation import Frame
+
+
+# ----------------------------------------------------------------------------- checkpoints
+
+
+def sample_state():
+    return {
+        "positions": np.arange(12, dtype=np.float64).reshape(6, 2) / 7,
+        "time": 123.456,
+        "step": 42,
+        "frames": 5,
+        "front_x": float("nan"),
+        "run_id": "abc",
+        "integrator": {"n_far": 17, "since": 0.25, "u_far": np.ones((6, 2)) / 3},
+    }
+
+
+def test_checkpoint_round_trip_is_exact(tmp_path):
+    path = tmp_path / "c.ckpt"
+    state = sample_state()
+    rio.write_checkpoint(path, state)
+    back = rio.read_checkpoint(path)
+    assert back["positions"].tobytes() == state["positions"].tobytes()
+    assert back["time"] == state["time"] and back["step"] == 42 and isinstance(back["step"], int)
+    assert np.isnan(back["front_x"])
+    assert back["integrator"]["n_far"] == 17
+    assert back["integrator"]["u_far"].tobytes() == state["integrator"]["u_far"].tobytes()
+    assert [p.name for p in tmp_path.iterdir()] == ["c.ckpt"]  # no temporary left
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "header"])
+def test_damaged_checkpoint_is_detected(tmp_path, damage):
+    path = tmp_path / "c.ckpt"
+    rio.write_checkpoint(path, sample_state())
+    data = bytearray(path.read_bytes())
+    if damage == "flip":
+        data[-20] ^= 0x01
+    elif damage == "truncate":
+        data = data[:-10]
+    else:
+        data[:5] = b"XXXXX"
+    path.write_bytes(bytes(data))
+    with pytest.raises(rio.CheckpointError, match="damaged"):
+        rio.read_checkpoint(path)
+
+
+def test_latest_checkpoint_falls_back_to_the_previous_and_reports(tmp_path):
+    main, prev = tmp_path / rio.CHECKPOINT, tmp_path / rio.CHECKPOINT_PREV
+    first = sample_state()
+    second = dict(sample_state(), frames=9)
+    rio.write_checkpoint(main, first, keep_previous=prev)
+    rio.write_checkpoint(main, second, keep_previous=prev)
+    assert rio.read_checkpoint(prev)["frames"] == 5
+    state, path, problems = rio.latest_checkpoint(tmp_path)
+    assert state["frames"] == 9 and path == main and problems == []
+    main.write_bytes(main.read_bytes()[:-1] + b"!")
+    state, path, problems = rio.latest_checkpoint(tmp_path)
+    assert state["frames"] == 5 and path == prev
+    assert len(problems) == 1 and "SHA-256" in problems[0]
+
+
+def test_failed_checkpoint_write_keeps_the_old_one(tmp_path, monkeypatch):
+    path = tmp_path / rio.CHECKPOINT
+    rio.write_checkpoint(path, sample_state())
+    before = path.read_bytes()
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(rio.os, "fsync", full)
+    with pytest.raises(OSError) as info:
+        rio.write_checkpoint(path, dict(sample_state(), frames=99), keep_previous=tmp_path / rio.CHECKPOINT_PREV)
+    assert info.value.errno == errno.ENOSPC
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == [rio.CHECKPOINT]
+
+
+def test_atomic_write_leaves_nothing_behind_on_error(tmp_path, monkeypatch):
+    path = tmp_path / "m.json"
+    rio.atomic_write(path, b"old")
+    monkeypatch.setattr(rio.os, "replace", lambda *a: (_ for _ in ()).throw(OSError(errno.EIO, "I/O error")))
+    with pytest.raises(OSError):
+        rio.atomic_write(path, b"new")
+    assert path.read_bytes() == b"old" and len(list(tmp_path.iterdir())) == 1
+
+
+# ----------------------------------------------------------------------------- GSD
+
+
+def fake_frames(plane: str, n: int = 5, count: int = 4):
+    rng = np.random.default_rng(0)
+    for k in range(count):
+        pos = rng.uniform(1, 10, size=(n, 2))
+        yield Frame(k * 10, k * 100.0, pos, rng.normal(size=(n, 2)), 0.01 * k)
+
+
+@pytest.mark.parametrize("plane", ["xy", "xz"])
+def test_gsd_layout(tmp_path, plane):
+    params = PhysicalParams(a_p=2.5e-3)
+    radii = np.linspace(0.95, 1.05, 5)
+    config = Configuration(np.zeros((5, 2)), radii, plane)
+    path = tmp_path / "t.gsd"
+    w = rio.GsdWriter(path, config, params)
+    frames = list(fake_frames(plane))
+    for f in frames:
+        w.append(f)
+    w.close()
+    with gsd.hoomd.open(str(path), "r") as traj:
+        assert len(traj) == len(frames)
+        for f, g in zip(frames, traj):
+            pos = g.particles.position
+            assert pos.dtype == np.float64 and pos.shape == (5, 3)
+            other = 2 if plane == "xy" else 1  # the coordinate that is not simulated
+            kept = [0, 1] if plane == "xy" else [0, 2]
+            np.testing.assert_array_equal(pos[:, other], 0.0)
+            np.testing.assert_allclose(pos[:, kept], f.positions * params.a_p, rtol=1e-15)
+            np.testing.assert_allclose(g.particles.velocity[:, kept], f.velocities * params.velocity_unit, rtol=1e-15)
+            np.testing.assert_allclose(g.particles.diameter, 2 * radii * params.a_p, rtol=1e-15)
+            assert g.configuration.step == f.step
+            assert g.log["powdercloud/time"][0] == pytest.approx(f.time * params.time_unit, rel=1e-15)
+            assert g.log["powdercloud/time_reduced"][0] == f.time
+            assert g.log["powdercloud/max_overlap"][0] == pytest.approx(f.max_overlap * params.a_p)
+            box = g.configuration.box
+            half = np.array(box[:3]) / 2
+            for d in kept:
+                assert np.all(np.abs(pos[:, d]) + g.particles.diameter / 2 <= half[d])
+            assert g.configuration.dimensions == (2 if plane == "xy" else 3)
+
+
+def test_truncate_gsd_keeps_frames_bit_for_bit(tmp_path):
+    params = PhysicalParams()
+    config = Configuration(np.zeros((5, 2)), np.ones(5), "xy")
+    path = tmp_path / "t.gsd"
+    w = rio.GsdWriter(path, config, params)
+    for f in fake_frames("xy", count=6):
+        w.append(f)
+    w.close()
+
+    def chunks(p, frames):
+        with gsd.fl.open(str(p), "r") as f:
+            names = f.find_matching_chunk_names("")
+            return [
+                {n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)}
+                for i in range(frames)
+            ]
+
+    before = chunks(path, 3)
+    rio.truncate_gsd(path, 3)
+    assert rio.gsd_frame_count(path) == 3
+    assert chunks(path, 3) == before
+    with pytest.raises(rio.RunFolderError, match="fewer"):
+        rio.truncate_gsd(path, 4)
+
+
+# ----------------------------------------------------------------------------- observables
+
+
+def test_front_x_first_layer_in_xz():
+    pos = np.array([[0.0, 1.0], [5.0, 3.2], [2.0, 1.2]])
+    radii = np.ones(3)
+    assert rio.front_x(pos, radii, "xy") == 5.0
+    assert rio.front_x(pos, radii, "xz") == 2.0  # the raised particle at x = 5 is not on the slope
+    assert np.isnan(rio.front_x(pos[1:2], radii[:1], "xz"))
+
+
+def test_observables_write_read_truncate(tmp_path):
+    path = tmp_path / "o.csv"
+    w = rio.ObservablesWriter(path, PhysicalParams())
+    w.write([0.0, 0, 0.1, None, None, 0.0, 1, 0.5])
+    w.write([1e-6, 10, 0.2, 2.0, 0.05, 0.01, 11, 0.7])
+    w.write([2e-6, 20, 0.3, 2.0, 0.05, 0.01, 21, 0.9])
+    w.close()
+    rows = rio.read_observables(path)
+    assert [r["step"] for r in rows] == [0, 10, 20]
+    assert rows[0]["front_speed_m_s"] is None and rows[1]["front_speed_m_s"] == 2.0
+    with open(path, "a") as fh:
+        fh.write("3e-6,30,0.4")  # a torn row, as a killed run leaves it
+    rio.truncate_observables(path, 2)
+    assert len(rio.read_observables(path)) == 2
+    assert path.read_text().splitlines()[0] == ",".join(rio.OBSERVABLE_COLUMNS)
+
+
+def test_read_manifest_errors(tmp_path):
+    with pytest.raises(rio.RunFolderError, match="not a powdercloud run folder"):
+        rio.read_manifest(tmp_path)
+    (tmp_path / rio.MANIFEST).write_text("{not json")
+    with pytest.raises(rio.RunFolderError, match="malformed"):
+        rio.read_manifest(tmp_path)
+    (tmp_path / rio.MANIFEST).write_text('{"format": "other"}')
+    with pytest.raises(rio.RunFolderError, match="not a powdercloud manifest"):
+        rio.read_manifest(tmp_path)
+
+
+def test_environment_has_versions():
+    env = rio.environment()
+    for key in ("python", "numpy", "numba", "gsd", "numba_threads"):
+        assert env[key]
+
+
+def test_run_lock(tmp_path):
+    a, b = rio.RunLock(tmp_path), rio.RunLock(tmp_path)
+    assert a.acquire()
+    # flock locks belong to the open file description: a second one in this process conflicts too
+    assert not b.acquire()
+    a.release()
+    assert b.acquire()
+    b.release()
+    assert not rio.RunLock(tmp_path).held_elsewhere()
