@@ -53,7 +53,7 @@ def circle_run(tmp_path_factory) -> Path:
 # ----------------------------------------------------------------------------- help
 
 
-@pytest.mark.parametrize("command", [[], ["run"], ["info"]])
+@pytest.mark.parametrize("command", [[], ["run"], ["info"], ["analyze"], ["movie"]])
 def test_help_explains_every_option(command):
     result = ok(*command, "--help")
     text = "".join(result.stdout.split())  # help is wrapped, also at hyphens: compare without blanks
@@ -391,3 +391,33 @@ def test_parser_errors_are_one_line_from_the_command(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and "--n" in lines[0], proc.stderr
+
+
+# ----------------------------------------------------------------------------- analyze and movie
+
+
+def test_analyze_writes_the_analysis_and_figures(circle_run, tmp_path):
+    out = tmp_path / "analysis"
+    result = ok("analyze", circle_run, "--out", out, "--quiet")
+    assert "analysis.json" in result.stdout
+    data = json.loads((out / "analysis.json").read_text())
+    assert data  # measurements of the circle group
+    assert list(out.glob("*.png")) and list(out.glob("*.pdf"))
+
+
+def test_analyze_finds_run_folders_inside_a_folder(circle_run, tmp_path):
+    out = tmp_path / "analysis"
+    ok("analyze", circle_run.parent, "--out", out, "--no-figures", "--quiet")
+    assert (out / "analysis.json").is_file() and not list(out.glob("*.png"))
+
+
+def test_movie_writes_an_animation(circle_run, tmp_path):
+    path = tmp_path / "run.gif"
+    ok("movie", circle_run, "--out", path, "--quiet")
+    assert path.stat().st_size > 0
+
+
+@pytest.mark.parametrize("command", ["analyze", "movie"])
+def test_analyze_and_movie_refuse_a_folder_that_is_not_a_run(tmp_path, command):
+    result = invoke(command, tmp_path)
+    assert result.exit_code == 2 and result.stderr.startswith("error: ") and "not a run folder" in result.stderr

@@ -171,14 +171,6 @@ def test_truncate_gsd_keeps_frames_bit_for_bit(tmp_path):
 # ----------------------------------------------------------------------------- observables
 
 
-def test_front_x_first_layer_in_xz():
-    pos = np.array([[0.0, 1.0], [5.0, 3.2], [2.0, 1.2]])
-    radii = np.ones(3)
-    assert rio.front_x(pos, radii, "xy") == 5.0
-    assert rio.front_x(pos, radii, "xz") == 2.0  # the raised particle at x = 5 is not on the slope
-    assert np.isnan(rio.front_x(pos[1:2], radii[:1], "xz"))
-
-
 def test_observables_write_read_truncate(tmp_path):
     path = tmp_path / "o.csv"
     w = rio.ObservablesWriter(path, PhysicalParams())

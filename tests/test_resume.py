@@ -21,8 +21,8 @@ from typer.testing import CliRunner
 from powdercloud import io as rio
 from powdercloud.cli import app
 
-# circle, N = 60: 100 frames of 22 steps; a few seconds, long enough to be stopped part-way
-RUN = ["circle", "--n", "60", "--t-end-ms", "0.2", "--frame-interval-ms", "0.002"]
+# circle, N = 300: 100 frames of 44 steps (about a second idle), long enough to be stopped part-way
+RUN = ["circle", "--n", "300", "--t-end-ms", "0.4", "--frame-interval-ms", "0.004"]
 N_FRAMES = 101
 
 
@@ -90,7 +90,7 @@ def start_and_wait_for_checkpoint(out: Path, min_frames: int = 5) -> tuple[subpr
 def test_kill_9_then_resume_is_bit_identical(reference, tmp_path):
     out = tmp_path / "killed"
     proc, _ = start_and_wait_for_checkpoint(out)
-    time.sleep(0.1)  # let it write frames past the checkpoint, which the resume must drop and recompute
+    time.sleep(0.05)  # let it write frames past the checkpoint, which the resume must drop and recompute
     proc.send_signal(signal.SIGKILL)
     proc.communicate()
     assert proc.returncode == -signal.SIGKILL

@@ -1081,3 +1081,61 @@ def _info_text(run_dir: Path) -> str:
 
 if __name__ == "__main__":  # pragma: no cover
     app()
+
+
+# ----------------------------------------------------------------------------- analyze and movie
+
+
+def _run_folders(run_dirs: list[Path]) -> list[Path]:
+    """The run folders among ``run_dirs``: each given folder, or the run folders directly inside it."""
+    found: list[Path] = []
+    for d in run_dirs:
+        if (d / rio.MANIFEST).is_file():
+            found.append(d)
+        elif d.is_dir() and (inner := sorted(p.parent for p in d.glob(f"*/{rio.MANIFEST}"))):
+            found.extend(inner)
+        else:
+            raise CliError(f"{d}: not a run folder (no {rio.MANIFEST}); give folders written by powdercloud run")
+    return found
+
+
+@app.command(epilog="Exit status: 0 done; 2 a folder is not a run or is unreadable.")
+def analyze(
+    run_dirs: Annotated[
+        list[Path],
+        typer.Argument(metavar="DIR...", help="Run folders, or folders holding run folders; replicas of the same set-up and a_p are pooled.", show_default=False),
+    ],
+    out: Annotated[Optional[Path], _opt("--out", "-o", help="Output folder for analysis.json and the figures. Default DIR/analysis for one run, else ./analysis.")] = None,
+    no_figures: Annotated[bool, _opt("--no-figures", help="Write analysis.json only.")] = False,
+    quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,
+    debug: Annotated[bool, _opt("--debug", help="Full traceback on errors.")] = False,
+) -> None:
+    """Measure runs as the paper does (front speed v_f/v_s, heads, w_h and l_h, frontal angle) and draw its figures.
+
+    Replicas are grouped by (set-up, a_p): means and standard deviations across them at matching times.
+    """
+    from .analysis.report import analyze_runs
+
+    with _session(quiet, debug):
+        folders = _run_folders(run_dirs)
+        target = out or (folders[0] / "analysis" if len(folders) == 1 else Path("analysis"))
+        log.info("analysing %d run(s) into %s", len(folders), target)
+        analyze_runs(folders, target, figures=not no_figures)
+        typer.echo(f"wrote {target / 'analysis.json'}" + ("" if no_figures else " and the figures"))
+
+
+@app.command(epilog="Exit status: 0 done; 2 not a run folder or unreadable.")
+def movie(
+    run_dir: Annotated[Path, typer.Argument(metavar="DIR", help="A run folder written by 'powdercloud run'.", show_default=False)],
+    out: Annotated[Optional[Path], _opt("--out", "-o", help="Movie file, .mp4 or .gif. Default DIR/movie.mp4.")] = None,
+    fps: Annotated[int, _opt("--fps", help="Frames per second of the movie, >= 1. Default 10.", min=1)] = 10,
+    quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,
+    debug: Annotated[bool, _opt("--debug", help="Full traceback on errors.")] = False,
+) -> None:
+    """Animate a run (heads coloured in the plane of the slope)."""
+    from .analysis.report import make_movie
+
+    with _session(quiet, debug):
+        (folder,) = _run_folders([run_dir])
+        path = make_movie(folder, out or folder / "movie.mp4", fps=fps)
+        typer.echo(f"wrote {path}")

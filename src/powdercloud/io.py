@@ -38,6 +38,7 @@ from typing import Any, Iterable
 import numpy as np
 from numpy.typing import NDArray
 
+from .analysis.front import front_position
 from .params import PhysicalParams
 from .setups import Configuration
 from .simulation import Frame, Trajectory
@@ -60,8 +61,7 @@ __all__ = [
     "GsdWriter",
     "truncate_gsd",
     "gsd_frame_count",
-    "front_x",
-    "ObservablesWriter",
+        "ObservablesWriter",
     "read_observables",
     "truncate_observables",
     "environment",
@@ -505,21 +505,6 @@ x of the first layer, particles with z - a_i < 0.5 a_p); front speed [m/s] (diff
 previous frame, blank on the first) and over v_s (Eq. 5); largest overlap [a_p]; far-field
 (O(N^2)) mobility evaluations so far; wall-clock seconds of computing so far."""
 
-FIRST_LAYER = 0.5
-"""In plane "xz", particles with z - a_i below this [a_p] form the first layer, touching the slope."""
-
-
-def front_x(positions: NDArray[np.float64], radii: NDArray[np.float64], plane: str) -> float:
-    """Position of the flow front along x [a_p]: the largest x (plane "xz": of the first layer).
-
-    Returns NaN if no particle qualifies.
-    """
-    if plane == "xy":
-        return float(positions[:, 0].max())
-    first = positions[:, -1] - radii < FIRST_LAYER
-    return float(positions[first, 0].max()) if np.any(first) else math.nan
-
-
 def _fmt(x: float | int | None) -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return ""
@@ -816,7 +801,7 @@ class RunRecorder:
     def __call__(self, frame: Frame) -> None:
         params, radii = self.sim.params, self.sim.config.radii
         self.gsd.append(frame)
-        fx = front_x(frame.positions, radii, self.sim.config.plane)
+        fx = front_position(frame.positions, radii, self.sim.config.plane)
         prev = self.progress
         speed = None
         if math.isfinite(fx) and math.isfinite(prev.front_x) and frame.time > prev.front_time:

@@ -1,0 +1,35 @@
+"""Measurements on trajectories (paper §3–4): the front, heads, the frontal angle, ensembles, reports.
+
+Pure functions on arrays in units of the mean radius a_p live in :mod:`.front`, :mod:`.heads`,
+:mod:`.angle` and :mod:`.ensemble`; :mod:`.report` applies them to runs and writes analysis.json and
+the figures.  The rules the paper leaves open are listed in docs/analysis_notes.md.
+"""
+
+from .angle import FrontalAngle, Thickness, frontal_angle, surface_chain, thickness_ratio
+from .ensemble import Band, ensemble_band, mean_std, sample_times
+from .front import forefront_index, front_position, front_positions, front_speed, normalized_front_speed, relative_velocities
+from .heads import HeadDetection, HeadShape, density_indices, find_heads, head_shape, measure_heads
+
+__all__ = [
+    "Band",
+    "FrontalAngle",
+    "HeadDetection",
+    "HeadShape",
+    "Thickness",
+    "density_indices",
+    "ensemble_band",
+    "find_heads",
+    "forefront_index",
+    "front_position",
+    "front_positions",
+    "front_speed",
+    "frontal_angle",
+    "head_shape",
+    "mean_std",
+    "measure_heads",
+    "normalized_front_speed",
+    "relative_velocities",
+    "sample_times",
+    "surface_chain",
+    "thickness_ratio",
+]

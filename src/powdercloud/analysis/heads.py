@@ -1,0 +1,460 @@
+"""Heads in the plane of the slope: the indices n and n′ (paper Eq. 6), the head criterion, the
+separate heads of a multi-head front, and their width w_h and layer thickness l_h (§4.1–4.2, Figs. 8–9).
+
+Pure functions on arrays in units of the mean radius a_p; positions are (x, y) with x down the slope
+and y across it.  The rules, with their reasons, are in docs/analysis_notes.md; in short:
+
+1. **Indices (Eq. 6).**  ``n_i`` counts the particles j with ``r_ij < 4 a_p`` *including i itself*
+   (the paper's sum runs over all N particles and r_ii = 0 < 4 a_p); ``n′_i`` sums ``n_j`` over the
+   same neighbourhood, again including j = i.  In a hexagonal packing at contact (spacing 2 a_p, a
+   hair more) this gives n = 13 and n′ = 169 inside, n = 8 and n′ = 85 on a straight edge.
+2. **Aggregation parts.**  The connected components of the neighbour graph of Eq. 6 (edges
+   ``r_ij < 4 a_p``): two particles are in one aggregation if a chain of particles, each within the
+   other's counting disk, links them.
+3. **Head particles.**  ``n′_i / n′_max > 1/4``, n′_max being the largest n′ in i's aggregation part.
+4. **Separate heads.**  Head particles are grouped by the same graph restricted to head particles;
+   groups of one aggregation part that come closer than ``MERGE_DISTANCE`` = 8 a_p are joined (n′_i
+   depends on every particle within 2 × 4 a_p of i, so a dip of n′ narrower than that does not
+   resolve two clusters: it is a thin spot of one head, e.g. a crescent's horn).  Each resulting group
+   is a *head candidate*.  A candidate is a head only if it is
+   * *large*: at least ``MIN_HEAD_SIZE`` = 13 particles, one full counting disk of a close packing
+     (a smaller group has no particle whose whole 4 a_p neighbourhood lies inside it, so it has no
+     interior and cannot be a "large dense particle cluster"); and
+   * *at the moving front*: across at least half of its lateral extent (bins of 4 a_p in y) no
+     particle outside it lies more than ``FRONT_TOLERANCE`` = 4 a_p ahead of it (in x), counting
+     only particles of substantial aggregation parts (at least MIN_HEAD_SIZE particles, its own
+     part included): stray single particles never hide a head.
+   Tail fragments fail the second test: they lie behind the head that left them.
+5. **Size (Fig. 8c).**  Four target particles: the two outermost in y (w_h is the difference of
+   their y), the forefront of the outer edge (largest x) and the forefront of the inner edge.  The
+   inner (upslope, concave) edge is the rearmost head particle in each lateral bin of 4 a_p; its
+   forefront is the one of largest x among the bins of the central half of the head's width (the
+   horn tips and rounded ends, where front and rear edges meet, are left out).  l_h is the x of the
+   outer forefront minus the x of the inner forefront.  Both are distances between particle
+   centres, in a_p.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+__all__ = [
+    "NEIGHBOUR_RADIUS",
+    "HEAD_FRACTION",
+    "MIN_HEAD_SIZE",
+    "FRONT_TOLERANCE",
+    "FRONT_SHARE",
+    "MERGE_DISTANCE",
+    "PROFILE_BIN",
+    "neighbour_pairs",
+    "neighbour_counts",
+    "quasi_local_density",
+    "density_indices",
+    "aggregation_parts",
+    "relative_criterion",
+    "group_components",
+    "merge_close_groups",
+    "leads_front",
+    "HeadShape",
+    "head_shape",
+    "HeadDetection",
+    "find_heads",
+    "measure_heads",
+]
+
+NEIGHBOUR_RADIUS = 4.0
+"""Counting radius of Eq. 6 [a_p] ("within two particles (= 4 a_p)")."""
+HEAD_FRACTION = 0.25
+"""A particle is in a head if its index exceeds this fraction of its aggregation part's maximum (§4.1)."""
+MIN_HEAD_SIZE = 13
+"""Smallest head [particles]: n of a particle inside a close (hexagonal) packing, one full counting disk."""
+FRONT_TOLERANCE = 4.0
+"""Material more than this far ahead (in x) of a candidate hides that part of it [a_p]."""
+MERGE_DISTANCE = 8.0
+"""Groups of head particles of one aggregation part closer than this are one head [a_p] (the reach of n′)."""
+FRONT_SHARE = 0.5
+"""A head must be unhidden over at least this share of its lateral bins."""
+PROFILE_BIN = 4.0
+"""Width of the lateral bins of the front and rear edges [a_p]: the counting radius of Eq. 6 (two
+particle diameters), so that every bin of a packed edge holds an edge particle."""
+
+
+def _plane_positions(positions: ArrayLike) -> NDArray[np.float64]:
+    pos = np.asarray(positions, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise ValueError(f"positions must have shape (N, 2) (x, y) [a_p], got {pos.shape}")
+    return pos
+
+
+def neighbour_pairs(positions: ArrayLike, cutoff: float = NEIGHBOUR_RADIUS) -> NDArray[np.int64]:
+    """All pairs (i < j) with centre distance strictly below ``cutoff``, shape (P, 2)."""
+    pos = np.asarray(positions, dtype=np.float64)
+    if len(pos) < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    pairs = cKDTree(pos).query_pairs(r=cutoff, output_type="ndarray").astype(np.int64)
+    if len(pairs):
+        d = np.linalg.norm(pos[pairs[:, 0]] - pos[pairs[:, 1]], axis=1)
+        pairs = pairs[d < cutoff]
+    return pairs.reshape(-1, 2)
+
+
+def _counts(n_particles: int, pairs: NDArray[np.int64], include_self: bool) -> NDArray[np.int64]:
+    deg = np.bincount(pairs.ravel(), minlength=n_particles) if len(pairs) else np.zeros(n_particles, dtype=np.int64)
+    return deg.astype(np.int64) + (1 if include_self else 0)
+
+
+def _sum_over_neighbours(values: NDArray, pairs: NDArray[np.int64], include_self: bool) -> NDArray:
+    out = values.copy() if include_self else np.zeros_like(values)
+    if len(pairs):
+        np.add.at(out, pairs[:, 0], values[pairs[:, 1]])
+        np.add.at(out, pairs[:, 1], values[pairs[:, 0]])
+    return out
+
+
+def neighbour_counts(positions: ArrayLike, cutoff: float = NEIGHBOUR_RADIUS, include_self: bool = True) -> NDArray[np.int64]:
+    """n_i of Eq. 6a: particles with r_ij < cutoff, counting i itself unless ``include_self=False``."""
+    pos = np.asarray(positions, dtype=np.float64)
+    return _counts(len(pos), neighbour_pairs(pos, cutoff), include_self)
+
+
+def quasi_local_density(positions: ArrayLike, cutoff: float = NEIGHBOUR_RADIUS, include_self: bool = True) -> NDArray[np.int64]:
+    """n′_i of Eq. 6b: the sum of n_j over the particles j with r_ij < cutoff (j = i included by default)."""
+    return density_indices(positions, cutoff, include_self)[1]
+
+
+def density_indices(
+    positions: ArrayLike, cutoff: float = NEIGHBOUR_RADIUS, include_self: bool = True
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+    """(n, n′, pairs) of Eq. 6 in one neighbour search."""
+    pos = np.asarray(positions, dtype=np.float64)
+    pairs = neighbour_pairs(pos, cutoff)
+    n = _counts(len(pos), pairs, include_self)
+    return n, _sum_over_neighbours(n, pairs, include_self), pairs
+
+
+def _components(n_particles: int, pairs: NDArray[np.int64]) -> NDArray[np.int64]:
+    if n_particles == 0:
+        return np.zeros(0, dtype=np.int64)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_particles, n_particles))
+    return connected_components(graph, directed=False)[1].astype(np.int64)
+
+
+def aggregation_parts(n_particles: int, pairs: ArrayLike) -> NDArray[np.int64]:
+    """Label of the aggregation part (connected component of the neighbour graph) of each particle."""
+    return _components(int(n_particles), np.asarray(pairs, dtype=np.int64).reshape(-1, 2))
+
+
+def relative_criterion(values: ArrayLike, labels: ArrayLike, fraction: float = HEAD_FRACTION) -> NDArray[np.bool_]:
+    """``values_i / max(values in i's part) > fraction``, the head criterion of §4.1."""
+    v = np.asarray(values, dtype=np.float64)
+    lab = np.asarray(labels, dtype=np.int64)
+    if v.shape != lab.shape:
+        raise ValueError(f"values and labels must have the same shape, got {v.shape} and {lab.shape}")
+    if len(v) == 0:
+        return np.zeros(0, dtype=bool)
+    vmax = np.full(lab.max() + 1, -np.inf)
+    np.maximum.at(vmax, lab, v)
+    return v > fraction * vmax[lab]
+
+
+def group_components(mask: ArrayLike, pairs: ArrayLike) -> NDArray[np.int64]:
+    """Connected components of the graph restricted to ``mask``; -1 outside the mask, else 0, 1, ..."""
+    m = np.asarray(mask, dtype=bool)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    idx = np.flatnonzero(m)
+    out = np.full(len(m), -1, dtype=np.int64)
+    if len(idx) == 0:
+        return out
+    local = np.full(len(m), -1, dtype=np.int64)
+    local[idx] = np.arange(len(idx))
+    keep = m[pairs[:, 0]] & m[pairs[:, 1]]
+    out[idx] = _components(len(idx), local[pairs[keep]])
+    return out
+
+
+def merge_close_groups(
+    positions: ArrayLike, groups: ArrayLike, parts: ArrayLike, distance: float = MERGE_DISTANCE
+) -> NDArray[np.int64]:
+    """Join groups (labels >= 0; -1 = none) of one part whose particles come closer than ``distance``.
+
+    Returns relabelled groups 0, 1, ... in order of first appearance of the joined groups.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    g = np.asarray(groups, dtype=np.int64)
+    prt = np.asarray(parts, dtype=np.int64)
+    idx = np.flatnonzero(g >= 0)
+    out = np.full(len(g), -1, dtype=np.int64)
+    if len(idx) == 0:
+        return out
+    n_groups = int(g.max()) + 1
+    if distance > 0 and len(idx) > 1:
+        pairs = cKDTree(pos[idx]).query_pairs(r=distance, output_type="ndarray")
+        if len(pairs):
+            a, b = idx[pairs[:, 0]], idx[pairs[:, 1]]
+            d = np.linalg.norm(pos[a] - pos[b], axis=1)
+            keep = (d < distance) & (g[a] != g[b]) & (prt[a] == prt[b])
+            links = np.unique(np.column_stack([g[a][keep], g[b][keep]]), axis=0)
+        else:
+            links = np.zeros((0, 2), dtype=np.int64)
+    else:
+        links = np.zeros((0, 2), dtype=np.int64)
+    joined = _components(n_groups, links.astype(np.int64))
+    _, relabel = np.unique(joined, return_inverse=True)
+    out[idx] = relabel[g[idx]]
+    return out
+
+
+def _bins(y: NDArray[np.float64], origin: float, width: float) -> NDArray[np.int64]:
+    return np.floor((y - origin) / width).astype(np.int64)
+
+
+def leads_front(
+    positions: ArrayLike,
+    members: ArrayLike,
+    others: ArrayLike,
+    tolerance: float = FRONT_TOLERANCE,
+    share: float = FRONT_SHARE,
+    bin_width: float = PROFILE_BIN,
+) -> bool:
+    """Whether a group of particles is at the front: unhidden over at least ``share`` of its lateral bins.
+
+    A lateral bin (width ``bin_width`` in y, starting at the group's smallest y) is hidden when one of
+    ``others`` in that bin lies more than ``tolerance`` ahead (in x) of the group's frontmost particle
+    in the bin.
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+        (x, y) [a_p].
+    members : array_like of int or bool mask
+        The group.
+    others : array_like of int or bool mask
+        Particles that can hide it (those of the group itself are ignored).
+    """
+    pos = _plane_positions(positions)
+    mem = _index(members, len(pos))
+    oth = np.setdiff1d(_index(others, len(pos)), mem)
+    if len(mem) == 0:
+        return False
+    origin = pos[mem, 1].min()
+    b_mem = _bins(pos[mem, 1], origin, bin_width)
+    nb = int(b_mem.max()) + 1
+    front = np.full(nb, -np.inf)
+    np.maximum.at(front, b_mem, pos[mem, 0])
+    occupied = np.isfinite(front)
+    ahead = np.full(nb, -np.inf)
+    if len(oth):
+        b_oth = _bins(pos[oth, 1], origin, bin_width)
+        inside = (b_oth >= 0) & (b_oth < nb)
+        np.maximum.at(ahead, b_oth[inside], pos[oth[inside], 0])
+    hidden = ahead > front + tolerance
+    free = np.count_nonzero(occupied & ~hidden)
+    return bool(free >= share * np.count_nonzero(occupied))
+
+
+def _index(sel: ArrayLike, n: int) -> NDArray[np.int64]:
+    a = np.asarray(sel)
+    if a.dtype == bool:
+        if a.shape != (n,):
+            raise ValueError(f"a mask must have shape ({n},), got {a.shape}")
+        return np.flatnonzero(a)
+    return np.asarray(a, dtype=np.int64).ravel()
+
+
+@dataclass(frozen=True)
+class HeadShape:
+    """Size of one head (Fig. 8c), distances between particle centres [a_p].
+
+    Attributes
+    ----------
+    w_h : float
+        Width: y of the outermost particle on one side minus that on the other.
+    l_h : float
+        Layer thickness: x of the outer forefront minus x of the inner forefront.
+    targets : dict
+        The four target particles (indices into the positions): ``"left"`` (smallest y), ``"right"``
+        (largest y), ``"outer"`` (forefront of the outer edge), ``"inner"`` (forefront of the inner edge).
+    n_particles : int
+        Number of particles in the head.
+    """
+
+    w_h: float
+    l_h: float
+    targets: dict
+    n_particles: int
+
+    @property
+    def aspect(self) -> float:
+        """w_h / l_h (NaN if l_h is 0)."""
+        return self.w_h / self.l_h if self.l_h > 0 else float("nan")
+
+
+def head_shape(positions: ArrayLike, members: ArrayLike, bin_width: float = PROFILE_BIN) -> HeadShape:
+    """Width w_h and layer thickness l_h of one head from its four target particles (Fig. 8c).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+        (x, y) of all particles [a_p].
+    members : array_like of int or bool mask
+        The head's particles.
+    bin_width : float
+        Lateral bin of the inner (rear) edge [a_p].
+    """
+    pos = _plane_positions(positions)
+    mem = _index(members, len(pos))
+    if len(mem) == 0:
+        raise ValueError("a head needs at least one particle")
+    x, y = pos[mem, 0], pos[mem, 1]
+    left, right, outer = mem[np.argmin(y)], mem[np.argmax(y)], mem[np.argmax(x)]
+    y_lo, y_hi = y.min(), y.max()
+    width = y_hi - y_lo
+    b = _bins(y, y_lo, bin_width)
+    # rearmost particle of each lateral bin: the inner (upslope) edge
+    order = np.lexsort((x, b))  # by bin, then x ascending
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = b[order][1:] != b[order][:-1]
+    rear = order[first]  # local indices, one per occupied bin
+    centres = y_lo + (b[rear] + 0.5) * bin_width
+    central = (centres >= y_lo + width / 4) & (centres <= y_hi - width / 4)
+    if not central.any():
+        central = np.ones(len(rear), dtype=bool)
+    cand = rear[central]
+    inner = mem[cand[np.argmax(x[cand])]]
+    return HeadShape(
+        w_h=float(width),
+        l_h=float(pos[outer, 0] - pos[inner, 0]),
+        targets={"left": int(left), "right": int(right), "outer": int(outer), "inner": int(inner)},
+        n_particles=int(len(mem)),
+    )
+
+
+@dataclass
+class HeadDetection:
+    """Everything :func:`find_heads` computed for one configuration.
+
+    Attributes
+    ----------
+    n, n_prime : ndarray of int, shape (N,)
+        The indices of Eq. 6.
+    parts : ndarray of int, shape (N,)
+        Aggregation part of each particle.
+    criterion : ndarray of bool, shape (N,)
+        Whether the particle passes index / max-in-part > fraction (the index chosen by ``index``).
+    candidates : ndarray of int, shape (N,)
+        Candidate group of each passing particle (after joining close groups), -1 for the others.
+    labels : ndarray of int, shape (N,)
+        Head of each particle (0 .. n_heads-1, ordered by mean y), -1 if in no head.
+    rejected : dict
+        Candidate id -> reason ("small" or "behind") for the candidates that are not heads.
+    index : str
+        "n" or "n_prime".
+    """
+
+    n: NDArray[np.int64]
+    n_prime: NDArray[np.int64]
+    parts: NDArray[np.int64]
+    criterion: NDArray[np.bool_]
+    candidates: NDArray[np.int64]
+    labels: NDArray[np.int64]
+    rejected: dict = field(default_factory=dict)
+    index: str = "n_prime"
+
+    @property
+    def n_heads(self) -> int:
+        """Number of separate heads."""
+        return int(self.labels.max()) + 1 if len(self.labels) and self.labels.max() >= 0 else 0
+
+    @property
+    def heads(self) -> list[NDArray[np.int64]]:
+        """Particle indices of each head."""
+        return [np.flatnonzero(self.labels == h) for h in range(self.n_heads)]
+
+    @property
+    def in_head(self) -> NDArray[np.bool_]:
+        """Whether each particle belongs to a head."""
+        return self.labels >= 0
+
+    @property
+    def n_head_particles(self) -> int:
+        """Number of particles in all heads together."""
+        return int(np.count_nonzero(self.labels >= 0))
+
+
+def find_heads(
+    positions: ArrayLike,
+    index: str = "n_prime",
+    *,
+    cutoff: float = NEIGHBOUR_RADIUS,
+    fraction: float = HEAD_FRACTION,
+    min_size: int = MIN_HEAD_SIZE,
+    merge_distance: float = MERGE_DISTANCE,
+    front_tolerance: float = FRONT_TOLERANCE,
+    front_share: float = FRONT_SHARE,
+    bin_width: float = PROFILE_BIN,
+    include_self: bool = True,
+) -> HeadDetection:
+    """Detect the heads of a configuration in the plane of the slope (§4.1, Fig. 8).
+
+    Parameters
+    ----------
+    positions : array_like, shape (N, 2)
+        (x, y) [a_p].
+    index : {"n_prime", "n"}
+        Which index of Eq. 6 the criterion uses (the paper adopts n′; Fig. 8a shows n).
+    cutoff : float
+        Counting radius [a_p].
+    fraction : float
+        Criterion index / index_max(part) > fraction.
+    min_size : int
+        Smallest head [particles]; 0 or 1 switches the size test off.
+    merge_distance : float
+        Groups of one part closer than this are one head [a_p]; 0 switches merging off.
+    front_tolerance, front_share, bin_width : float
+        The front test (see :func:`leads_front`); ``front_share=0`` switches it off.
+    include_self : bool
+        Whether n and n′ count the particle itself (the paper's sum does).
+
+    Returns
+    -------
+    HeadDetection
+    """
+    pos = _plane_positions(positions)
+    if index not in ("n_prime", "n"):
+        raise ValueError(f"unknown head index {index!r}; expected 'n_prime' or 'n'")
+    n, n_prime, pairs = density_indices(pos, cutoff, include_self)
+    parts = _components(len(pos), pairs)
+    values = n_prime if index == "n_prime" else n
+    crit = relative_criterion(values, parts, fraction)
+    cand = merge_close_groups(pos, group_components(crit, pairs), parts, merge_distance)
+    part_size = np.bincount(parts, minlength=parts.max() + 1 if len(parts) else 0)
+    substantial = part_size[parts] >= max(min_size, 1)
+    accepted: list[tuple[float, NDArray[np.int64]]] = []
+    rejected: dict[int, str] = {}
+    n_cand = int(cand.max()) + 1 if len(cand) and cand.max() >= 0 else 0
+    for c in range(n_cand):
+        mem = np.flatnonzero(cand == c)
+        if len(mem) < min_size:
+            rejected[c] = "small"
+            continue
+        if front_share > 0 and not leads_front(pos, mem, substantial, front_tolerance, front_share, bin_width):
+            rejected[c] = "behind"
+            continue
+        accepted.append((float(pos[mem, 1].mean()), mem))
+    labels = np.full(len(pos), -1, dtype=np.int64)
+    for h, (_, mem) in enumerate(sorted(accepted, key=lambda t: t[0])):
+        labels[mem] = h
+    return HeadDetection(n, n_prime, parts, crit, cand, labels, rejected, index)
+
+
+def measure_heads(positions: ArrayLike, detection: HeadDetection | None = None, **kwargs) -> list[HeadShape]:
+    """:func:`head_shape` of every head (detected with :func:`find_heads` and ``kwargs`` if not given)."""
+    pos = _plane_positions(positions)
+    det = detection if detection is not None else find_heads(pos, **kwargs)
+    return [head_shape(pos, mem) for mem in det.heads]

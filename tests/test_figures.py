@@ -1,0 +1,192 @@
+"""Figures (paper Figs. 2–10), the movie, and the report over small real runs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from powdercloud import figures as F
+from powdercloud.analysis import angle, heads
+
+
+def written(stem):
+    """Both files exist and are not empty."""
+    for ext in (".png", ".pdf"):
+        f = stem.with_name(stem.name + ext)
+        assert f.exists() and f.stat().st_size > 1000, f
+    return True
+
+
+@pytest.fixture(scope="module")
+def patch():
+    rng = np.random.default_rng(0)
+    xs, ys = np.meshgrid(np.arange(12) * 2.1, np.arange(10) * 2.1)
+    pos = np.column_stack([xs.ravel(), ys.ravel()]) + rng.uniform(-0.05, 0.05, size=(120, 2))
+    radii = rng.uniform(0.95, 1.05, size=120)
+    vel = np.column_stack([1.0 + 0.1 * rng.normal(size=120), 0.1 * rng.normal(size=120)])
+    return pos, radii, vel
+
+
+def test_fig2_induced_field(tmp_path):
+    F.fig2_induced_field(tmp_path / "f2", grid=9)
+    assert written(tmp_path / "f2")
+
+
+def test_fig3_setups(tmp_path, patch):
+    pos, radii, _ = patch
+    xz = pos.copy()
+    xz[:, 1] += 1.0
+    F.fig3_setups([{"positions": pos, "radii": radii, "plane": "xy", "title": "circle"},
+                   {"positions": xz, "radii": radii, "plane": "xz", "title": "triangle", "a_p": 5e-3}], tmp_path / "f3", a_p=1e-3)
+    assert written(tmp_path / "f3")
+
+
+def test_snapshots_with_heads(tmp_path, patch):
+    pos, radii, vel = patch
+    det = heads.find_heads(pos)
+    snaps = [{"positions": pos + [5.0 * k, 0.0], "radii": radii, "time": 1e-3 * k, "head": det.in_head} for k in range(3)]
+    F.fig4_circle(snaps, tmp_path / "f4", a_p=5e-3)
+    F.fig6_rectangle(snaps, tmp_path / "f6", behind=15.0)
+    xz = pos + [0.0, 1.0]
+    tri = [{"positions": xz, "radii": radii, "time": 0.0}, {"positions": xz, "radii": radii, "time": 2e-3, "velocities": vel, "v_f": 1.0}]
+    F.fig7_triangle(tri, tmp_path / "f7", a_p=5e-3)
+    for name in ("f4", "f6", "f7"):
+        assert written(tmp_path / name)
+    shades = F.shade_by_front(vel, 1.0)
+    assert all(c == (1.0, 1.0, 1.0) for c, v in zip(shades, vel[:, 0]) if v < 1.0)
+    assert all(c[0] < 1.0 for c, v in zip(shades, vel[:, 0]) if v >= 1.0)
+
+
+def test_fig5_velocity_vectors_and_front_speed(tmp_path, patch):
+    pos, radii, vel = patch
+    F.fig5b_velocity_vectors(pos, radii, vel, 1.0, tmp_path / "f5b", v_s=0.02, time=2.45e-3)
+    t = np.linspace(0, 5e-3, 30)
+    curves = [{"times": t, "mean": 40 - k * 5 + np.sin(t * 1e3), "std": np.full(30, 2.0), "label": f"{a} mm"} for k, a in enumerate((1, 2.5, 5))]
+    F.fig_front_speed(curves, tmp_path / "f5a", title="circle")
+    assert written(tmp_path / "f5b") and written(tmp_path / "f5a")
+
+
+def test_fig8_heads(tmp_path, patch):
+    pos, radii, _ = patch
+    dn = heads.find_heads(pos, index="n")
+    dp = heads.find_heads(pos)
+    targets = [dict(s.targets, w_h=s.w_h, l_h=s.l_h) for s in heads.measure_heads(pos, dp)]
+    F.fig8_heads(pos, radii, dn.in_head, dp.in_head, targets, tmp_path / "f8", time=1e-3)
+    assert written(tmp_path / "f8")
+
+
+def test_fig9(tmp_path):
+    rng = np.random.default_rng(3)
+    t = np.linspace(2.5e-4, 5e-3, 20)
+    series = [{"times": t, "w_mean": 40 - 1e3 * t, "w_std": np.ones(20), "l_mean": 10 - 2e2 * t, "l_std": np.ones(20) * 0.5, "label": "5 mm"}]
+    F.fig9a_head_size(series, tmp_path / "f9a")
+    widths = {"1 mm": rng.normal(15, 3, 300), "5 mm": rng.normal(14, 3, 300)}
+    F.fig9b_width_histogram(widths, tmp_path / "f9b")
+    F.fig9c_width_vs_radius([1.0, 2.5, 5.0], [15.0, 37.0, 75.0], [3.0, 7.0, 14.0], tmp_path / "f9c")
+    for name in ("f9a", "f9b", "f9c"):
+        assert written(tmp_path / name)
+    g = F.gaussian_fit(widths["5 mm"])
+    assert g["mean"] == pytest.approx(np.mean(widths["5 mm"])) and g["std"] == pytest.approx(np.std(widths["5 mm"], ddof=1))
+    fit = F.linear_fit([1.0, 2.0, 3.0], [2.0, 4.0, 6.0])
+    assert fit["slope"] == pytest.approx(2.0) and fit["intercept"] == pytest.approx(0.0, abs=1e-12)
+    assert fit["slope_through_origin"] == pytest.approx(2.0)
+
+
+def test_fig10_frontal_angle(tmp_path):
+    a = math.radians(60)
+    pos = np.array([(-2 * k * math.cos(a) - 2 * j, 1 + 2 * k * math.sin(a)) for k in range(8) for j in range(10)])
+    fa = angle.frontal_angle(pos)
+    series = [{"times": np.linspace(0, 5e-3, 21), "mean": np.linspace(90, 62, 21), "std": np.full(21, 3.0), "label": "5 mm"}]
+    F.fig10_frontal_angle(pos, np.ones(len(pos)), fa, series, tmp_path / "f10", time=2e-3, a_p=5e-3)
+    F.fig_head_size_vs_speed([{"n_head": [100, 80, 60], "v_f": [40, 35, 30], "label": "circle"}], tmp_path / "hv")
+    assert written(tmp_path / "f10") and written(tmp_path / "hv")
+
+
+def test_save_figure_replaces_a_suffix(tmp_path):
+    fig = F.fig_front_speed([{"times": [0, 1e-3], "mean": [1, 2], "std": [0, 0]}])
+    files = F.save_figure(fig, tmp_path / "sub" / "speed.png")
+    assert [f.name for f in files] == ["speed.png", "speed.pdf"]
+    assert F.save_figure(fig, None) == []
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".mp4"])
+def test_render_movie(tmp_path, patch, suffix):
+    pos, radii, _ = patch
+    frames = np.stack([pos + [2.0 * k, 0.0] for k in range(4)])
+    out = F.render_movie(np.arange(4) * 1e-3, frames, radii, tmp_path / f"m{suffix}", heads=[np.ones(120, bool)] * 4, fps=4)
+    assert out.exists() and out.stat().st_size > 1000
+
+
+# ----------------------------------------------------------------------------- the report over real runs
+
+
+@pytest.fixture(scope="module")
+def runs():
+    from powdercloud import setups, simulation
+    from powdercloud.params import PhysicalParams
+
+    p = PhysicalParams(a_p=5e-3)
+    unit = p.time_unit
+    out = []
+    for seed in (0, 1):
+        out.append(simulation.simulate(setups.circle(n=80, params=p, seed=seed), p, 600 * 10 * unit, 30 * 10 * unit))
+    out.append(simulation.simulate(setups.rectangle(n=100, params=p, seed=0), p, 600 * 10 * unit, 30 * 10 * unit))
+    out.append(simulation.simulate(setups.triangle(n=80, params=p, seed=0), p, 600 * 4 * unit, 30 * 4 * unit))
+    return out
+
+
+def test_analyze_runs_writes_analysis_and_every_figure(tmp_path, runs):
+    from powdercloud.analysis.report import analyze_runs
+
+    res = analyze_runs(runs, tmp_path)
+    data = json.loads((tmp_path / "analysis.json").read_text())
+    assert data == res
+    by = {(g["setup"], g["n_replicas"]) for g in data["groups"]}
+    assert by == {("circle", 2), ("rectangle", 1), ("triangle", 1)}
+    circle = next(g for g in data["groups"] if g["setup"] == "circle")
+    assert len(circle["heads"]["w_h"]["mean"]) == 20
+    assert len(circle["v_f_over_v_s"]["mean"]) == len(runs[0].frames)
+    assert all(v > 1 for v in circle["v_f_over_v_s"]["mean"][1:])  # a cloud outruns a single particle
+    tri = next(g for g in data["groups"] if g["setup"] == "triangle")
+    assert len(tri["phi_f"]["mean"]) == 21 and "ratio" in tri["thickness"]
+    assert "rectangle" in data["w_h_vs_a_p"]
+    names = {f.rsplit("/", 1)[-1] for f in data["figures"]}
+    for stem in ("fig02_induced_field", "fig03_setups", "fig04_circle", "fig05a_front_speed_circle", "fig05b_velocity_vectors",
+                 "fig06abc_rectangle", "fig06d_front_speed_rectangle", "fig07abc_triangle", "fig07d_front_speed_triangle",
+                 "fig08_heads", "fig09a_head_size", "fig09b_width_histogram", "fig09c_width_vs_radius", "fig10_frontal_angle",
+                 "head_size_vs_speed"):
+        assert f"{stem}.png" in names and f"{stem}.pdf" in names
+        assert written(tmp_path / stem)
+
+
+def test_make_movie_of_a_run(tmp_path, runs):
+    from powdercloud.analysis.report import make_movie
+
+    out = make_movie(runs[0], tmp_path / "circle.gif", max_frames=5)
+    assert out.exists() and out.stat().st_size > 1000
+
+
+def test_analyze_and_movie_from_run_folders(tmp_path):
+    """Run folders written by ``powdercloud run`` are read back through powdercloud.io.read_run."""
+    from typer.testing import CliRunner
+
+    from powdercloud.analysis.report import analyze_runs, make_movie
+    from powdercloud.cli import app
+
+    dirs = []
+    for seed in (0, 1):
+        out = tmp_path / f"circle{seed}"
+        args = ["run", "circle", "--n", "60", "--t-end-ms", "0.02", "--frame-interval-ms", "0.002", "--quiet", "--seed", str(seed), "--out", str(out)]
+        result = CliRunner().invoke(app, args)
+        assert result.exit_code == 0, (result.stdout, result.exception)
+        dirs.append(out)
+    res = analyze_runs(dirs, tmp_path / "analysis", figures=False)
+    (group,) = res["groups"]
+    assert (group["setup"], group["n_replicas"], group["n"]) == ("circle", 2, 60)
+    assert group["runs"] == [str(d) for d in dirs]
+    assert (tmp_path / "analysis" / "analysis.json").exists()
+    movie = make_movie(dirs[0], tmp_path / "analysis" / "circle.gif", max_frames=4)
+    assert movie.stat().st_size > 1000
