@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from lattices import hex_patch
 
 from powdercloud import setups
 from powdercloud.forces import contact_forces
@@ -28,15 +29,6 @@ def gyration(positions: np.ndarray) -> tuple[float, float]:
     d = positions - positions.mean(axis=0)
     ev = np.linalg.eigvalsh(d.T @ d / len(d))
     return math.sqrt(ev.sum()), math.sqrt(ev[-1] / ev[0])
-
-
-def hex_patch(n: int, spacing: float) -> np.ndarray:
-    """The n sites of a triangular lattice nearest the origin (units of a_p)."""
-    k = int(math.sqrt(n)) + 3
-    i, j = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1))
-    pts = np.column_stack([(i + 0.5 * j).ravel(), (j * math.sqrt(3) / 2).ravel()]) * spacing
-    order = np.lexsort((pts[:, 1], pts[:, 0], np.round(np.hypot(pts[:, 0], pts[:, 1]), 9)))
-    return pts[order[:n]]
 
 
 def pressed_cluster(plane: str, n: int, seed: int) -> Configuration:

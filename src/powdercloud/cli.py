@@ -958,7 +958,8 @@ def _execute(
         progress.stop()
         if recorder is not None:
             best_effort(recorder.checkpoint)
-            best_effort(lambda: set_status(state="failed", message=str(exc)))
+            failure = str(exc)
+            best_effort(lambda: set_status(state="failed", message=failure))
         raise CliError(
             f"the run failed at t = {sim.time * tu * 1e3:.4g} ms: {exc}; the frames before it are in {run_dir}",
             EXIT_FAILED,
@@ -967,7 +968,8 @@ def _execute(
         progress.stop()
         if recorder is not None:
             best_effort(recorder.checkpoint)
-        best_effort(lambda: set_status(state="interrupted", message=f"{exc.strerror or exc}"))
+        reason = f"{exc.strerror or exc}"
+        best_effort(lambda: set_status(state="interrupted", message=reason))
         what = f" ({exc.filename})" if exc.filename else ""
         if exc.errno == errno.ENOSPC:
             raise CliError(

@@ -115,11 +115,12 @@ def fsync_path(path: str | os.PathLike) -> None:
         os.close(fd)
 
 
-def atomic_write(path: str | os.PathLike, data: bytes) -> None:
+def atomic_write(path: str | os.PathLike, data: bytes, keep_previous: str | os.PathLike | None = None) -> None:
     """Write ``data`` to ``path`` so that the file is either the old one or the new one, whole.
 
     Writes a temporary file next to it, fsyncs it, ``os.replace``s it over ``path`` and fsyncs the
     folder.  On any error (e.g. ENOSPC) the temporary file is removed and ``path`` is untouched.
+    With ``keep_previous``, the existing file is first kept under that name (see :func:`_keep`).
     """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
@@ -128,6 +129,8 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        if keep_previous is not None and path.exists():
+            _keep(path, Path(keep_previous))
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -206,23 +209,7 @@ def write_checkpoint(path: str | os.PathLike, state: dict[str, Any], keep_previo
     payload = _pack_state(state)
     header = json.dumps({"sha256": hashlib.sha256(payload).hexdigest(), "bytes": len(payload)}).encode() + b"\n"
     data = _CKPT_MAGIC + header + payload
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if keep_previous is not None and path.exists():
-            _keep(path, Path(keep_previous))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
-    fsync_path(path.parent)
+    atomic_write(path, data, keep_previous)
 
 
 def _keep(path: Path, previous: Path) -> None:

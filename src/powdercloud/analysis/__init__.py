@@ -2,7 +2,7 @@
 
 Pure functions on arrays in units of the mean radius a_p live in :mod:`.front`, :mod:`.heads`,
 :mod:`.angle` and :mod:`.ensemble`; :mod:`.report` applies them to runs and writes analysis.json and
-the figures.  The rules the paper leaves open are listed in docs/analysis_notes.md.
+the figures.  The rules the paper leaves open are listed in docs/model.md.
 """
 
 from .angle import FrontalAngle, Thickness, frontal_angle, surface_chain, thickness_ratio

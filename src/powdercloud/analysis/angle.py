@@ -1,7 +1,7 @@
 """The head in the vertical section: frontal angle φ_f (paper §4.3, Fig. 10) and head–tail thickness (§3.3).
 
 Pure functions on arrays in units of the mean radius a_p; positions are (x, z) with x down the slope
-and z the height above it (the slope is z = 0).  Rules (docs/analysis_notes.md):
+and z the height above it (the slope is z = 0).  Rules (docs/model.md):
 
 **Surface chain.**  Start at the forefront particle of the flow, the one of largest x over all
 particles (at a raised nose it sits above the slope; the particles below it are never reached, as

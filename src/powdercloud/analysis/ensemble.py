@@ -1,7 +1,7 @@
 """Statistics across replicas: mean and standard deviation at matching times (paper: "the mean and
 standard deviation of 20 simulations", Figs. 5a, 6d, 7d, 9a, 10c).
 
-Rules (docs/analysis_notes.md):
+Rules (docs/model.md):
 
 * Replicas written with the same frame times are compared frame by frame.  Otherwise each series is
   interpolated linearly onto a common grid: the first replica's times inside the span that every

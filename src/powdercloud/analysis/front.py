@@ -4,7 +4,7 @@ Pure functions on arrays.  Lengths are in units of the mean radius a_p, times an
 consistent units (the engine's dimensionless ones, or SI); the normalised speed v_f / v_s (Eq. 5) is
 unit-free as long as v_f and v_s are in the same units.
 
-Rules (docs/analysis_notes.md):
+Rules (docs/model.md):
 
 * The forefront particle is the one with the largest x (centre).  In the plane of the slope ("xy")
   it is taken over all particles; in the vertical section ("xz") over the *first layer*, the

@@ -2,7 +2,7 @@
 separate heads of a multi-head front, and their width w_h and layer thickness l_h (§4.1–4.2, Figs. 8–9).
 
 Pure functions on arrays in units of the mean radius a_p; positions are (x, y) with x down the slope
-and y across it.  The rules, with their reasons, are in docs/analysis_notes.md; in short:
+and y across it.  The rules, with their reasons, are in docs/model.md; in short:
 
 1. **Indices (Eq. 6).**  ``n_i`` counts the particles j with ``r_ij < 4 a_p`` *including i itself*
    (the paper's sum runs over all N particles and r_ii = 0 < 4 a_p); ``n′_i`` sums ``n_j`` over the

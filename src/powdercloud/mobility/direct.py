@@ -39,7 +39,7 @@ def _build(kernel: str, dim: int) -> Callable:
         raise ValueError(f"no direct pair sum for kernel {kernel!r}")
 
     @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-    def product(pos, radii, forces, n_threads):
+    def product(pos, radii, inv_radii, forces, n_threads):
         n = pos.shape[1]
         buf = np.empty((n_threads, dim, n))
         half = (n + 1) // 2
@@ -58,7 +58,9 @@ def _build(kernel: str, dim: int) -> Callable:
                     fx, fy, fz = forces[0, i + 1 :], forces[1, i + 1 :], forces[dim - 1, i + 1 :]
                     ux, uy, uz = acc[0, i + 1 :], acc[1, i + 1 :], acc[dim - 1, i + 1 :]
                     aj = radii[i + 1 :]
+                    inv_aj = inv_radii[i + 1 :]
                     ai = radii[i]
+                    inv_ai = inv_radii[i]
                     xi, yi, zi = pos[0, i], pos[1, i], pos[dim - 1, i] if three else 0.0
                     fxi, fyi, fzi = forces[0, i], forces[1, i], forces[dim - 1, i] if three else 0.0
                     vx = vy = vz = 0.0
@@ -69,9 +71,9 @@ def _build(kernel: str, dim: int) -> Callable:
                         fzj = fz[j] if three else 0.0
                         r2 = dx * dx + dy * dy + dz * dz
                         if paper:
-                            a_ij, b_ij, a_ji, b_ji = paper_coefficients(r2, ai, aj[j])
+                            a_ij, b_ij, a_ji, b_ji = paper_coefficients(r2, ai, aj[j], inv_ai, inv_aj[j])
                         else:
-                            a_ij, b_ij, a_ji, b_ji = rpy_coefficients(r2, ai, aj[j])
+                            a_ij, b_ij, a_ji, b_ji = rpy_coefficients(r2, ai, aj[j], inv_ai, inv_aj[j])
                         pj = b_ij * (dx * fx[j] + dy * fy[j] + dz * fzj)
                         pi = b_ji * (dx * fxi + dy * fyi + dz * fzi)
                         vx += a_ij * fx[j] + pj * dx
@@ -87,7 +89,7 @@ def _build(kernel: str, dim: int) -> Callable:
                         acc[2, i] += vz
         out = np.empty((dim, n))
         for i in prange(n):
-            inv = _INV_6PI / radii[i]
+            inv = _INV_6PI * inv_radii[i]
             for k in range(dim):
                 s = forces[k, i] * inv
                 for t in range(n_threads):
@@ -120,6 +122,6 @@ def direct_product(
         return forces * (_INV_6PI / radii)[:, None]
     dim = positions.shape[1]
     out = _compiled(kernel, dim)(
-        np.ascontiguousarray(positions.T), radii, np.ascontiguousarray(forces.T), numba.get_num_threads()
+        np.ascontiguousarray(positions.T), radii, 1.0 / radii, np.ascontiguousarray(forces.T), numba.get_num_threads()
     )
     return out.T

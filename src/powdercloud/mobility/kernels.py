@@ -5,8 +5,10 @@ contributes ``A_ij F_j + B_ij (d . F_j) d`` to the velocity of ``i``.  All quant
 dimensionless (lengths in a_p, viscosity 1): the self-mobility is ``1 / (6 pi a_i)`` and the Stokes
 prefactor is ``1 / (8 pi)`` (paper Eq. 9).
 
-Each function takes ``(r2, a_i, a_j)`` and returns ``(A_ij, B_ij, A_ji, B_ji)`` so that one visit of
-an unordered pair serves both directions.
+Each function takes ``(r2, a_i, a_j, 1/a_i, 1/a_j)`` and returns ``(A_ij, B_ij, A_ji, B_ji)`` so that
+one visit of an unordered pair serves both directions.  The inverse radii come precomputed so that
+no kernel needs more than one division per pair, and the branches are written as selects: both keep
+the pair loop vectorised.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ _INV_6PI = 1.0 / (6.0 * math.pi)
 
 
 @numba.njit(inline="always", fastmath=True, error_model="numpy")
-def paper_coefficients(r2, ai, aj):
+def paper_coefficients(r2, ai, aj, inv_ai, inv_aj):
     """The paper's tensor, Eq. (3c): J = (1/r)[I + r̂r̂ + (2/3)(a_j/r)^2 (I - 3 r̂r̂)], source radius a_j.
 
     For unequal radii this is not symmetric: the velocity induced at i uses the radius of j only.
@@ -35,7 +37,7 @@ def paper_coefficients(r2, ai, aj):
 
 
 @numba.njit(inline="always", fastmath=True, error_model="numpy")
-def rpy_coefficients(r2, ai, aj):
+def rpy_coefficients(r2, ai, aj, inv_ai, inv_aj):
     """Rotne-Prager-Yamakawa tensor for unequal spheres with its overlap branches (Zuk et al. 2014).
 
     Far (r > a_i + a_j): (1/8πr)[(1 + (a_i²+a_j²)/(3r²)) I + (1 - (a_i²+a_j²)/r²) r̂r̂].
@@ -43,19 +45,24 @@ def rpy_coefficients(r2, ai, aj):
     (1/(6π a_i a_j)) [(16r³(a_i+a_j) - ((a_i-a_j)² + 3r²)²)/(32r³) I + 3((a_i-a_j)² - r²)²/(32r³) r̂r̂].
     Engulfed (r <= |a_i - a_j|): I / (6π max(a_i, a_j)).  The tensor is symmetric: A_ij = A_ji.
     """
+    inv_r2 = 1.0 / r2
     r = math.sqrt(r2)
-    if r > ai + aj:
-        inv_r2 = 1.0 / r2
-        c = _INV_8PI / r
-        s = (ai * ai + aj * aj) * inv_r2
-        a = c * (1.0 + s / 3.0)
-        b = c * (1.0 - s) * inv_r2
-    elif r > abs(ai - aj):
-        diff2 = (ai - aj) * (ai - aj)
-        c = _INV_6PI / (ai * aj * 32.0 * r2 * r)
-        a = c * (16.0 * r2 * r * (ai + aj) - (diff2 + 3.0 * r2) ** 2)
-        b = c * 3.0 * (diff2 - r2) ** 2 / r2
-    else:
-        a = _INV_6PI / max(ai, aj)
-        b = 0.0
+    inv_r = r * inv_r2
+    c = _INV_8PI * inv_r
+    s = (ai * ai + aj * aj) * inv_r2
+    far_a = c * (1.0 + s / 3.0)
+    far_b = c * (1.0 - s) * inv_r2
+    diff2 = (ai - aj) * (ai - aj)
+    cn = _INV_6PI / 32.0 * inv_ai * inv_aj * inv_r2 * inv_r
+    q = diff2 + 3.0 * r2
+    t = diff2 - r2
+    near_a = cn * (16.0 * r2 * r * (ai + aj) - q * q)
+    near_b = cn * 3.0 * t * t * inv_r2
+    inside_a = _INV_6PI * (inv_ai if inv_ai < inv_aj else inv_aj)
+    apart = r2 > (ai + aj) * (ai + aj)
+    overlapping = r2 > diff2
+    a = far_a if apart else near_a
+    b = far_b if apart else near_b
+    a = a if overlapping else inside_a
+    b = b if overlapping else 0.0
     return a, b, a, b
