@@ -30,15 +30,19 @@ def _build(kernel: str, dim: int) -> Callable:
     """Compile the pair sum of one kernel for one dimension.
 
     The closure holds only plain constants (numba freezes them, so the dead branches vanish), and the
-    kernels are reached as module globals: a closure over a dispatcher would get a new cache key in
-    every process and be recompiled each time.
+    kernels are reached as module globals.
+
+    Not cached on disk, on purpose: numba's cached object code and the code it JIT-compiles in the
+    process that compiles it give results that differ in the last bits for this fastmath loop
+    (measured: 1e-13 in the velocities), so a run resumed in a new process would not continue bit for
+    bit.  Compiling in every process costs about 3 s at start-up.
     """
     three = dim == 3  # the z terms vanish from the 2D code
     paper = kernel == "paper"
     if kernel not in ("paper", "rpy"):
         raise ValueError(f"no direct pair sum for kernel {kernel!r}")
 
-    @numba.njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+    @numba.njit(parallel=True, fastmath=True, error_model="numpy")
     def product(pos, radii, inv_radii, forces, n_threads):
         n = pos.shape[1]
         buf = np.empty((n_threads, dim, n))
