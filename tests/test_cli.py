@@ -3,7 +3,6 @@ folder's files read back, repeat from the manifest, ``info``, and every bad inpu
 
 from __future__ import annotations
 
-import errno
 import json
 import os
 import sys
@@ -13,6 +12,7 @@ import gsd.fl
 import gsd.hoomd
 import numpy as np
 import pytest
+from faults import disk_full_at_frame
 from typer.testing import CliRunner
 
 from powdercloud import io as rio
@@ -223,16 +223,7 @@ def test_resume_of_a_finished_run_does_nothing(circle_run):
 
 def test_disk_full_loses_nothing_and_resumes_bit_for_bit(circle_run, tmp_path, monkeypatch):
     out = tmp_path / "full"
-    real_append = rio.GsdWriter.append
-    calls = {"n": 0}
-
-    def append(self, frame):
-        calls["n"] += 1
-        if calls["n"] == 7:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
-        real_append(self, frame)
-
-    monkeypatch.setattr(rio.GsdWriter, "append", append)
+    disk_full_at_frame(monkeypatch, 7)
     result = invoke("run", "circle", *SMALL, "--checkpoint-every", "0", "--out", out)
     assert result.exit_code == 2
     lines = result.stderr.strip().splitlines()
@@ -242,7 +233,7 @@ def test_disk_full_loses_nothing_and_resumes_bit_for_bit(circle_run, tmp_path, m
     assert state["frames"] == 6 and rio.gsd_frame_count(out / rio.TRAJECTORY) == 6
     assert json.loads((out / rio.MANIFEST).read_text())["status"]["state"] == "interrupted"
     assert "interrupted" in ok("info", out).stdout
-    monkeypatch.setattr(rio.GsdWriter, "append", real_append)
+    monkeypatch.undo()  # the disk has space again
     ok("run", "--resume", out, "--quiet")
     assert chunks(out / rio.TRAJECTORY) == chunks(circle_run / rio.TRAJECTORY)
     rows, ref = rio.read_observables(out / rio.OBSERVABLES), rio.read_observables(circle_run / rio.OBSERVABLES)

@@ -4,9 +4,7 @@ checkpoints are detected and never used."""
 
 from __future__ import annotations
 
-import errno
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -16,6 +14,7 @@ from pathlib import Path
 import gsd.fl
 import numba
 import pytest
+from faults import disk_full_at_frame
 from typer.testing import CliRunner
 
 from powdercloud import io as rio
@@ -134,18 +133,9 @@ def test_ctrl_c_stops_cleanly_and_resumes_bit_identical(reference, tmp_path):
 def interrupted(tmp_path, monkeypatch) -> Path:
     """A run stopped at frame 7 (disk full), with checkpoints at every frame so far."""
     out = tmp_path / "interrupted"
-    real = rio.GsdWriter.append
-    count = {"n": 0}
-
-    def append(self, frame):
-        count["n"] += 1
-        if count["n"] == 8:
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
-        real(self, frame)
-
-    monkeypatch.setattr(rio.GsdWriter, "append", append)
+    disk_full_at_frame(monkeypatch, 8)
     result = invoke("run", *RUN, "--checkpoint-every", "0", "--quiet", "--out", out)
-    monkeypatch.setattr(rio.GsdWriter, "append", real)
+    monkeypatch.undo()  # the disk has space again
     assert result.exit_code == 2 and "no space left" in result.stderr
     assert rio.read_checkpoint(out / rio.CHECKPOINT)["frames"] == 7
     assert rio.read_checkpoint(out / rio.CHECKPOINT_PREV)["frames"] == 6
