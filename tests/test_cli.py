@@ -12,19 +12,15 @@ import gsd.fl
 import gsd.hoomd
 import numpy as np
 import pytest
-from faults import disk_full_at_frame
-from typer.testing import CliRunner
+from helpers import chunks, disk_full_at_frame, invoke
 
 from powdercloud import io as rio
-from powdercloud.cli import app
+from powdercloud.params import PhysicalParams
 from powdercloud.simulation import INTEGRATORS, Trajectory, default_dt
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SMALL = ["--n", "60", "--t-end-ms", "0.02", "--frame-interval-ms", "0.002", "--quiet"]  # 11 frames
 
-
-def invoke(*args) -> "object":
-    return CliRunner().invoke(app, [str(a) for a in args])
 
 
 def ok(*args):
@@ -32,15 +28,6 @@ def ok(*args):
     assert result.exit_code == 0, (result.stdout, result.stderr, result.exception)
     return result
 
-
-def chunks(path: Path) -> list[dict[str, bytes]]:
-    """Every chunk of every frame of a GSD file, as bytes."""
-    with gsd.fl.open(str(path), "r") as f:
-        names = f.find_matching_chunk_names("")
-        return [
-            {n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)}
-            for i in range(f.nframes)
-        ]
 
 
 @pytest.fixture(scope="module")
@@ -290,7 +277,7 @@ def under_a_file(tmp_path: Path) -> Path:
     return tmp_path / "afile" / "run"
 
 
-DT_LIMIT_S = 2 * default_dt("xy") * 9.1e-9
+DT_LIMIT_S = 2 * default_dt("xy") * PhysicalParams(a_p=5e-3).time_unit
 
 
 BAD_INPUTS = [

@@ -11,14 +11,11 @@ import sys
 import time
 from pathlib import Path
 
-import gsd.fl
 import numba
 import pytest
-from faults import disk_full_at_frame
-from typer.testing import CliRunner
+from helpers import chunks, disk_full_at_frame, invoke
 
 from powdercloud import io as rio
-from powdercloud.cli import app
 
 # circle, N = 300: 100 frames of 44 steps (about a second idle), long enough to be stopped part-way
 RUN = ["circle", "--n", "300", "--t-end-ms", "0.4", "--frame-interval-ms", "0.004"]
@@ -30,17 +27,6 @@ def command() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "powdercloud.cli"]
 
 
-def invoke(*args):
-    return CliRunner().invoke(app, [str(a) for a in args])
-
-
-def chunks(path: Path) -> list[dict[str, bytes]]:
-    with gsd.fl.open(str(path), "r") as f:
-        names = f.find_matching_chunk_names("")
-        return [
-            {n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)}
-            for i in range(f.nframes)
-        ]
 
 
 def without_wall(rows):

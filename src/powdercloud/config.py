@@ -43,7 +43,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from .mobility import KERNELS
 from .params import PhysicalParams, paper_sizes
+from . import setups
 from .setups import SETUPS
+from .simulation import INTEGRATORS, default_dt
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -81,11 +83,6 @@ SETUP_NAMES = (*SETUPS, "file")
 class ConfigError(ValueError):
     """A run configuration is invalid; the message says what and how to fix it, on one line."""
 
-
-def _integrators() -> dict:
-    from .simulation import INTEGRATORS  # late: the lead engineer adds integrators there
-
-    return INTEGRATORS
 
 
 class _Table(BaseModel):
@@ -178,7 +175,7 @@ class RunSettings(_Table):
     @field_validator("integrator")
     @classmethod
     def _known_integrator(cls, v: str) -> str:
-        names = _integrators()
+        names = INTEGRATORS
         if v not in names:
             raise ValueError(f"unknown integrator; choose one of {', '.join(names)}")
         return v
@@ -432,8 +429,6 @@ def resolve(config: RunConfig, plane: str, labels: Mapping[str, str] | None = No
         If the frame interval exceeds t_end, or dt exceeds :data:`DT_LIMIT_FACTOR` x the default
         without ``force``.
     """
-    from .simulation import default_dt
-
     labels = labels or {}
     name = lambda dotted: labels.get(dotted, dotted)  # noqa: E731
     params = config.physics.params()
@@ -446,7 +441,7 @@ def resolve(config: RunConfig, plane: str, labels: Mapping[str, str] | None = No
             f"{name('run.frame_interval_ms')} = {fi_ms!r} ms exceeds {name('run.t_end_ms')} = {t_end_ms!r} ms; "
             "give a frame interval no longer than the run"
         )
-    dt_default = default_dt(plane, r.integrator)
+    dt_default = default_dt(plane)
     dt_limit = DT_LIMIT_FACTOR * dt_default
     dt_s = r.dt_s if r.dt_s is not None else dt_default * tu
     dt = dt_s / tu
@@ -492,8 +487,6 @@ def make_configuration(setup: SetupConfig, params: PhysicalParams):
     RuntimeError
         If the shape is too small to pack the particles.
     """
-    from . import setups
-
     if setup.name == "file":
         return setups.from_file(setup.path, setup.plane, a_p=params.a_p if setup.units == "m" else None)
     size = None if setup.size_mm is None else setup.size_mm * 1e-3 / params.a_p

@@ -115,22 +115,17 @@ def fsync_path(path: str | os.PathLike) -> None:
         os.close(fd)
 
 
-def atomic_write(path: str | os.PathLike, data: bytes, keep_previous: str | os.PathLike | None = None) -> None:
-    """Write ``data`` to ``path`` so that the file is either the old one or the new one, whole.
+@contextlib.contextmanager
+def replaced_atomically(path: Path):
+    """Yield a temporary path next to ``path``; on success it replaces ``path`` atomically.
 
-    Writes a temporary file next to it, fsyncs it, ``os.replace``s it over ``path`` and fsyncs the
-    folder.  On any error (e.g. ENOSPC) the temporary file is removed and ``path`` is untouched.
-    With ``keep_previous``, the existing file is first kept under that name (see :func:`_keep`).
+    The caller writes (and fsyncs) the temporary file; then it is ``os.replace``d over ``path`` and
+    the folder fsynced.  On any error (e.g. ENOSPC) the temporary file is removed and ``path`` is
+    untouched.
     """
-    path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if keep_previous is not None and path.exists():
-            _keep(path, Path(keep_previous))
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -139,6 +134,21 @@ def atomic_write(path: str | os.PathLike, data: bytes, keep_previous: str | os.P
             pass
         raise
     fsync_path(path.parent)
+
+
+def atomic_write(path: str | os.PathLike, data: bytes, keep_previous: str | os.PathLike | None = None) -> None:
+    """Write ``data`` to ``path`` so that the file is either the old one or the new one, whole.
+
+    With ``keep_previous``, the existing file is first kept under that name (see :func:`_keep`).
+    """
+    path = Path(path)
+    with replaced_atomically(path) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        if keep_previous is not None and path.exists():
+            _keep(path, Path(keep_previous))
 
 
 # ----------------------------------------------------------------------------- checkpoints
@@ -447,30 +457,22 @@ def truncate_gsd(path: str | os.PathLike, n_frames: int) -> None:
         src = gsd.fl.open(str(path), "r")
     except Exception as exc:
         raise RunFolderError(f"trajectory {path} is unreadable ({exc})") from None
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         if src.nframes < n_frames:
             raise RunFolderError(f"trajectory {path} has {src.nframes} frames, fewer than the {n_frames} checkpointed")
         if src.nframes == n_frames:
             return
         names = src.find_matching_chunk_names("")
-        with gsd.fl.open(
-            str(tmp), "w", application=src.application, schema=src.schema, schema_version=list(src.schema_version)
-        ) as dst:
-            for f in range(n_frames):
-                for name in names:
-                    if src.chunk_exists(frame=f, name=name):
-                        dst.write_chunk(name, src.read_chunk(frame=f, name=name))
-                dst.end_frame()
-        fsync_path(tmp)
-        os.replace(tmp, path)
-        fsync_path(path.parent)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except OSError:
-            pass
-        raise
+        with replaced_atomically(path) as tmp:
+            with gsd.fl.open(
+                str(tmp), "w", application=src.application, schema=src.schema, schema_version=list(src.schema_version)
+            ) as dst:
+                for f in range(n_frames):
+                    for name in names:
+                        if src.chunk_exists(frame=f, name=name):
+                            dst.write_chunk(name, src.read_chunk(frame=f, name=name))
+                    dst.end_frame()
+            fsync_path(tmp)
     finally:
         src.close()
 

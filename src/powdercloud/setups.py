@@ -24,6 +24,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from .neighbors import pairs_within
 from .params import PhysicalParams, paper_sizes
 
 __all__ = [
@@ -389,8 +390,6 @@ def make_setup(name: str, **kwargs) -> Configuration:
 
 def check_configuration(config: Configuration, tolerance: float = 1e-9) -> None:
     """Raise a ValueError naming the first problem: non-finite values, bad radii, overlaps, wall."""
-    from .neighbors import pairs_within
-
     pos, radii = config.positions, config.radii
     if not np.all(np.isfinite(pos)):
         raise ValueError("positions contain NaN or infinite values")

@@ -28,7 +28,7 @@ EULER_STABLE_DT = {"xy": 20.0, "xz": 8.0, "xyz": 8.0}
 DEFAULT_SAFETY = 0.5
 
 
-def default_dt(plane: str, integrator: str = "euler") -> float:
+def default_dt(plane: str) -> float:
     """Default time step for ``plane`` [units of mu a_p / k_n]."""
     return DEFAULT_SAFETY * EULER_STABLE_DT[plane]
 
@@ -130,7 +130,7 @@ class Simulation:
         self.config = config
         self.params = params
         self.model = Model.for_configuration(config, params, kernel)
-        self.dt = float(dt) if dt is not None else default_dt(config.plane, integrator)
+        self.dt = float(dt) if dt is not None else default_dt(config.plane)
         """Requested time step (units of mu a_p / k_n); each run uses the largest step <= it that divides
         its frame interval."""
         self.integrator = INTEGRATORS[integrator](self.model, self.dt)
