@@ -6,8 +6,8 @@ Each interpreter has powdercloud installed and its own fmm3dpy (tools/build_fmm3
 the OpenMP one).  For each N the builds are timed one after the other on the same particles (the
 monolayer of benchmarks/scaling.py, paper kernel, random forces): one velocity evaluation through
 powdercloud's ``fmm`` operator, best of ``--repeat``, in a fresh process with ``OMP_NUM_THREADS``
-threads.  The velocities are compared between the builds, and against the direct sum up to
-``--max-direct``.  Prints a table; quote the ratios.
+threads.  The velocities are compared between the builds, and against the direct sum: over all
+particles up to ``--max-direct``, over 500 sampled particles above.  Prints a table; quote the ratios.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ CHILD = r"""
 import json, sys, time
 import numpy as np
 sys.path.insert(0, {bench!r})
-from scaling import lattice
+from scaling import exact_rows, lattice
 from powdercloud.mobility import make_mobility
 import fmm3dpy
 n, tol, repeat, direct = {n}, {tol}, {repeat}, {direct}
@@ -39,10 +39,13 @@ for _ in range(repeat):
     t0 = time.perf_counter()
     v = op.apply(pos, f)
     times.append(time.perf_counter() - t0)
-err = None
 if direct:
     ref = make_mobility(radii, 2, "paper", "numba").apply(pos, f)
     err = float(np.linalg.norm(v - ref) / np.linalg.norm(ref))
+else:  # the exact sum at 500 sampled particles
+    rows = rng.choice(n, 500, replace=False)
+    ref = exact_rows(pos, radii, f, rows, "paper")
+    err = float(np.linalg.norm(v[rows] - ref) / np.linalg.norm(ref))
 np.save({out!r}, v)
 print(json.dumps({{"t": min(times), "err": err, "fmm3dpy": fmm3dpy.__file__}}))
 """
@@ -55,7 +58,7 @@ def main() -> None:
     ap.add_argument("--tolerance", type=float, default=1e-4)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--threads", type=int, default=os.cpu_count())
-    ap.add_argument("--max-direct", type=int, default=100_000, help="compare with the direct sum up to this N")
+    ap.add_argument("--max-direct", type=int, default=100_000, help="compare with the direct sum over all particles up to this N, over 500 sampled ones above")
     ap.add_argument("--scratch", type=Path, default=Path("/tmp"))
     args = ap.parse_args()
     bench = str(Path(__file__).resolve().parent)

@@ -10,8 +10,9 @@ is installed; the direct sums and PyStokes stop where they would take longer tha
 Each time is the best of ``--repeat`` calls of the prepared operator (the FMM: one call).  Errors are
 against the direct float64 sum: over all particles up to 10^5, over 500 sampled particles above
 (their velocities summed exactly in NumPy).  Then the full evaluation at N = 2000 (contacts,
-gravity and the mobility), the crossover N where the FMM becomes faster than the direct float64
-sum, and the exponent of the FMM's time above it (least squares in log-log).
+gravity and the mobility), the exponent of the FMM's time from N = 10^5 (least squares in log-log),
+and the N from which the FMM is faster than each direct sum: measured, and where the fitted laws
+(c N^2 for the direct sums) cross.
 
 Particles: unit spheres on a jittered triangular lattice at spacing 2.3 (a monolayer, area fraction
 0.69 x (2/2.3)^2) or a jittered cubic one (a ball), with random forces.
@@ -99,7 +100,7 @@ def main() -> None:
     print("|" + "---|" * len(heads))
     slow = {"double": False, "mixed": False, "pystokes": False}
     fmm_times: dict[float, list[tuple[int, float]]] = {t: [] for t in args.tolerances}
-    direct_times: list[tuple[int, float]] = []
+    direct_times: dict[str, list[tuple[int, float]]] = {"double": [], "mixed": []}
     for n in args.sizes:
         pos = lattice(n, args.layout, rng)
         radii = np.ones(n)
@@ -114,9 +115,9 @@ def main() -> None:
             op.apply(pos, f)  # compile
             t = best(lambda: op.apply(pos, f), args.repeat if n <= 20000 else 1)
             v = op.apply(pos, f)
+            direct_times[prec].append((n, t))
             if prec == "double":
                 ref = v
-                direct_times.append((n, t))
             else:
                 row["mixed err"] = f"{np.abs(v - ref).max() / np.abs(ref).max():.1e}" if ref is not None else "-"
             row[f"direct {'f64' if prec == 'double' else 'mixed'} [s]"] = f"{t:.3g}"
@@ -172,13 +173,16 @@ def main() -> None:
     # crossover and exponent
     print()
     for tol, pts in fmm_times.items():
-        cross = next((n for (n, t), (_, td) in zip(pts, direct_times) if t < td), None)
-        above = [(n, t) for n, t in pts if cross is not None and n >= cross] or pts[-4:]
-        if len(above) >= 2:
-            slope = np.polyfit(np.log([n for n, _ in above]), np.log([t for _, t in above]), 1)[0]
-            print(f"fmm {tol:g}: faster than the direct float64 sum from N = {cross if cross else '(beyond the direct range)'}; "
-                  f"time ~ N^{slope:.2f} over N = {above[0][0]}..{above[-1][0]}")
-
+        big = [(n, t) for n, t in pts if n >= 100_000] or pts[-4:]
+        slope, log_a = np.polyfit(np.log([n for n, _ in big]), np.log([t for _, t in big]), 1)
+        print(f"fmm {tol:g}: time ~ N^{slope:.2f} over N = {big[0][0]}..{big[-1][0]}")
+        for prec, times in direct_times.items():
+            measured = next((n for (n, t), (_, td) in zip(pts, times) if t < td), None)
+            # the direct sum is N^2 exactly: its constant from the points above 10^4 (cache effects below)
+            c = float(np.median([t / n**2 for n, t in times if n >= 10_000] or [t / n**2 for n, t in times]))
+            fitted = (math.exp(log_a) / c) ** (1.0 / (2.0 - slope))
+            print(f"    against the direct {prec} sum: faster from N = {measured or '(beyond the direct range)'} measured, "
+                  f"N = {fitted:.3g} where the fitted laws cross")
 
 if __name__ == "__main__":
     main()

@@ -1,22 +1,30 @@
 """Fast multipole back end (``"fmm"``): the Rotne–Prager velocities of N particles in O(N).
 
 Both kernels are a Stokeslet plus a Laplace potential dipole (Liang, Gimbutas, Greengard, Huang &
-Jiang, J. Comput. Phys. 250, 2013): with ``G = (1/8π)(I/r + r r / r^3)`` and
-``D = (I - 3 r̂r̂) / r^3 = ∇∇(1/r)``-type dipole gradient,
+Jiang, J. Comput. Phys. 250, 2013), and the whole sum is *one* vectorised Laplace FMM.  With
+``r = x - y``, the Laplace potentials ``Φ^k = Σ_j F_j^k / r``, ``H = Σ_j (y_j · F_j) / r`` and the
+dipole potential ``P[d] = Σ_j d_j · r / r^3``:
 
-* paper (Eq. 3c):  ``M_ij = G + (1/8π) (2/3) a_j^2 D``,
-* RPY, apart:      ``M_ij = G + (1/8π) ((a_i^2 + a_j^2) / 3) D``,
+* Stokeslet:  ``Σ_j (I/r + r r / r^3) F_j = Φ + ∇H - x_k ∇Φ^k``   (the harmonic representation),
+* dipole:     ``Σ_j (I - 3 r̂r̂) / r^3 d_j = ∇P[d]``,
 
-so ``v = F/(6π a) + Stokes-FMM(F) + c · grad Laplace-FMM(dipoles)``: one Stokes FMM with the forces
-as Stokeslets and one Laplace FMM (two densities for RPY: ``a_j^2 F_j``, and ``F_j`` to be weighted by
-``a_i^2`` at the target) whose gradient gives D.  The RPY overlap branches (r <= a_i + a_j) differ
-from that far formula; the difference is added back by a direct sum over the overlapping pairs.
-fmm3dpy (the Flatiron FMM3D library) normalises its Stokeslet as 1/(8π) and its Laplace kernel
-as 1/(4π r).
+so, with the paper's ``M_ij = (1/8π)[I/r + rr/r^3 + (2/3) a_j^2 (I - 3r̂r̂)/r^3]`` (Eq. 3c) and RPY's
+far field ``(1/8π)[... + ((a_i^2 + a_j^2)/3)(I - 3r̂r̂)/r^3]``,
+
+``8π v_pair = Φ - x_k ∇Φ^k + ∇(H + P[c a^2 F]) (+ (a_i^2/3) ∇P[F] for RPY)``,  c = 2/3 (paper), 1/3 (RPY).
+
+The dipoles ride on H's density, so a monolayer (F_z = 0, no Φ^z) needs 3 densities for the paper
+kernel and 4 for RPY, in 3D one more: one tree, one set of translations, against the 4 + 1 (+1) of
+a Stokes FMM followed by a Laplace FMM, which took 1.8x as long (docs/performance.md).  Positions
+are taken about their centroid, which keeps the cancellation between ``∇H`` and ``x_k ∇Φ^k`` to the
+cloud's own size.  The RPY overlap branches (r <= a_i + a_j) differ from the far formula; the
+difference is added back by a direct sum over the overlapping pairs.  fmm3dpy (the Flatiron FMM3D
+library) normalises its Laplace kernel as 1/(4π r), and leaves out the self-interaction.
 
 Monolayers are planes of 3D space: (N, 2) positions are computed at (a, b, 0).  ``tolerance`` is
 FMM3D's requested relative precision; the result's relative error against the direct sum is of
-that order (tests/test_fmm.py).  The FMM of the PyPI wheel runs on one thread.
+that order or below (tests/test_backends.py, benchmarks/scaling.py).  The FMM of the PyPI wheel runs on
+one thread; tools/build_fmm3dpy_openmp.sh builds one that uses every core.
 """
 
 from __future__ import annotations
@@ -105,21 +113,27 @@ class FmmMobility(MobilityOperator):
         import fmm3dpy
 
         n, dim = positions.shape
+        rpy = self.kernel.name == "rpy"
         x = np.zeros((3, n))
-        x[:dim] = positions.T
+        x[:dim] = (positions - positions.mean(axis=0)).T
         f = np.zeros((3, n))
         f[:dim] = forces.T
-        eps = self.tolerance
-        v = fmm3dpy.stfmm3d(eps=eps, sources=x, stoklet=f, ifppreg=1).pot.reshape(3, n)  # (1/8π) Σ G F
-        if self.kernel.name == "paper":
-            grad = fmm3dpy.lfmm3d(eps=eps, sources=x, dipvec=self._a2 * f, pg=2).grad  # (1/4π) Σ D a_j^2 F_j
-            v = v + grad / 3.0  # (1/8π)(2/3) = (1/4π)(1/3)
-        else:  # rpy: (1/8π)(a_i^2 + a_j^2)/3 D = (1/4π)(1/6)(a_i^2 + a_j^2) D
-            dip = np.stack([self._a2 * f, f])
-            grad = fmm3dpy.lfmm3d(eps=eps, sources=x, dipvec=dip, pg=2, nd=2).grad
-            v = v + (grad[0] + self._a2 * grad[1]) / 6.0
-        out = np.ascontiguousarray(v[:dim].T) + forces * self.self_mobility[:, None]
-        if self.kernel.name == "rpy":
+        nd = dim + 1 + rpy  # Φ^1..Φ^dim, H + P[c a^2 F], and P[F] for RPY
+        charges = np.zeros((nd, n))
+        charges[:dim] = f[:dim]
+        charges[dim] = np.einsum("kn,kn->n", x, f)
+        dipoles = np.zeros((nd, 3, n))
+        dipoles[dim] = (1.0 / 3.0 if rpy else 2.0 / 3.0) * self._a2 * f
+        if rpy:
+            dipoles[dim + 1] = f
+        fmm = fmm3dpy.lfmm3d(eps=self.tolerance, sources=x, charges=charges, dipvec=dipoles, pg=2, nd=nd)
+        pot, grad = fmm.pot.reshape(nd, n), fmm.grad.reshape(nd, 3, n)
+        v = pot[:dim] - np.einsum("kn,kmn->mn", x[:dim], grad[:dim, :dim]) + grad[dim, :dim]
+        if rpy:
+            v += self._a2 / 3.0 * grad[dim + 1, :dim]
+        # fmm3dpy's kernel is 1/(4π r): (1/8π) × 4π = 1/2
+        out = 0.5 * np.ascontiguousarray(v.T) + forces * self.self_mobility[:, None]
+        if rpy:
             pairs = pairs_within(positions, 2.0 * float(self.radii.max()))
             if len(pairs):
                 _rpy_overlap_correction(positions, self.radii, forces, pairs, out)
