@@ -8,15 +8,17 @@ Per case it prints far-field evaluations per 1000 time units (mu a_p / k_n), the
 Euler at its default step in evaluations and in wall time, the front-speed RMS deviation from Euler at
 dt/2 (relative to its mean; Euler dt against dt/2 for scale), the largest overlap during the run and at
 frames, the contact number at the end, and RKC in mixed precision (float32 pair geometry) against
-float64: the front-speed RMS between them (to set against Euler's own dt/2 spread, the rule for making
-it the default) and their wall-time ratio; then a convergence check: RKC's RMS deviation as delta
-shrinks.  Every run of a case starts from the same packing; times are wall-clock seconds of
+float64: the front-speed RMS between them and their wall-time ratio; to set it against, Euler's own
+dt/2 spread (the rule for making it the default) and the spread of float64 RKC itself from a start
+moved by 1e-9 a_p (how far the flow's sensitivity alone carries a rounding-sized difference).  Then a
+convergence check: RKC's RMS deviation as delta shrinks (``--deltas`` with no value skips it).  Every run of a case starts from the same packing; times are wall-clock seconds of
 ``Simulation.run`` after a warm-up that compiles everything.  Run it on an otherwise idle machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import time
@@ -29,6 +31,7 @@ from powdercloud.analysis.front import front_position, front_speed
 from powdercloud.integrators import ExplicitEuler
 from powdercloud.params import PhysicalParams, paper_sizes
 from powdercloud.simulation import Simulation
+from powdercloud.state import Configuration
 
 # run lengths as fractions of the paper's t_end (20, 10, 5 ms): Euler at 1 mm is 10^5-10^6 steps
 FRACTION = {1.0: 0.2, 2.5: 0.5, 5.0: 1.0}
@@ -61,6 +64,12 @@ def run(config, params, t_end: float, frames: int, **kw) -> dict:
             "positions": sim.positions}
 
 
+def nudged(config: Configuration, size: float, seed: int) -> Configuration:
+    """``config`` with every centre moved by a random ``size`` [a_p] in each coordinate."""
+    moved = config.positions + size * np.random.default_rng(seed).standard_normal(config.positions.shape)
+    return dataclasses.replace(config, positions=moved)
+
+
 def rms(a: dict, ref: dict) -> float:
     """RMS of the front-speed difference over the frames after the first, relative to the mean speed of ``ref``."""
     d = (a["v"] - ref["v"])[1:]
@@ -86,8 +95,8 @@ def main() -> None:
     print()
     print("| set-up | a_p [mm] | t [ms] | Euler dt | far/10^3 t: Euler, RKC | gain evals | gain wall | RMS v_f RKC | RMS v_f Euler dt | "
           "overlap run: Euler, RKC | overlap frames: Euler, RKC | contacts end: Euler, RKC | RKC steps, stages/step | "
-          "RMS v_f mixed vs f64 | wall f64/mixed |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "RMS v_f mixed vs f64 | RMS v_f f64 moved 1e-9 | wall f64/mixed |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for a_p_mm in args.sizes:
         params = PhysicalParams(a_p=a_p_mm * 1e-3)
         t_ms = FRACTION.get(a_p_mm, 1.0) * paper_sizes(a_p_mm).t_end * 1e3
@@ -99,15 +108,18 @@ def main() -> None:
             half = run(config, params, t_end, args.frames, integrator="euler", dt=dt / 2)
             rkc = run(config, params, t_end, args.frames)
             mixed = run(config, params, t_end, args.frames, backend_options={"precision": "mixed"})
+            moved = run(nudged(config, 1e-9, args.seed), params, t_end, args.frames)
             c = rkc["counters"]
             print(
                 f"| {name} | {a_p_mm:g} | {t_ms:g} | {dt:g} | {1e3 * euler['n_far'] / t_end:.1f}, {1e3 * rkc['n_far'] / t_end:.2f} | "
                 f"{euler['n_far'] / rkc['n_far']:.1f}x | {euler['wall'] / rkc['wall']:.1f}x | {100 * rms(rkc, half):.2f} % | "
                 f"{100 * rms(euler, half):.2f} % | {euler['ov_run']:.2g}, {rkc['ov_run']:.2g} | {euler['ov_frames']:.2g}, "
                 f"{rkc['ov_frames']:.2g} | {euler['z_end']:.2f}, {rkc['z_end']:.2f} | {c['n_steps']}, {c['n_stages'] / c['n_steps']:.1f} | "
-                f"{100 * rms(mixed, rkc):.2f} % | {rkc['wall'] / mixed['wall']:.2f}x |",
+                f"{100 * rms(mixed, rkc):.2f} % | {100 * rms(moved, rkc):.2f} % | {rkc['wall'] / mixed['wall']:.2f}x |",
                 flush=True,
             )
+    if not args.deltas:
+        return
     name, a_p_mm = args.convergence_case.split(":")
     params = PhysicalParams(a_p=float(a_p_mm) * 1e-3)
     t_end = FRACTION.get(float(a_p_mm), 1.0) * paper_sizes(float(a_p_mm)).t_end / params.time_unit

@@ -3,7 +3,8 @@
 For N = 500, 2000, 8000 monodisperse spheres (radius 1) packed at area fraction 0.4 in a monolayer
 (the paper's set-up) and at volume fraction 0.2 in a 3D ball, times in the same run:
 
-* ``full``     powdercloud's full velocity evaluation (neighbour list, contacts, gravity, paper kernel);
+* ``full``     powdercloud's full velocity evaluation (neighbour list, contacts, gravity, paper kernel),
+  in float64 and in mixed precision (``precision = "mixed"``);
 * ``numba``    the mobility product alone (paper kernel), our production back end;
 * ``numpy``    the vectorised NumPy reference product;
 * ``pystokes`` ``pystokes.unbounded.Rbm.mobilityTT`` on the same particles (3D, single radius; the
@@ -13,7 +14,7 @@ and prints a Markdown table of best-of-k times, directed pair interactions per s
 and speed ratios.  The RPY kernel is checked against PyStokes on the same particles (their mobility
 is the equal-radius RPY tensor).  Run on an idle machine:
 
-    python benchmarks/mobility.py [--sizes 500 2000 8000] [--repeat 7]
+    python benchmarks/mobility.py [--sizes 500 2000 8000] [--repeat 25]
 """
 
 from __future__ import annotations
@@ -59,17 +60,24 @@ def packing(n: int, dim: int, rng: np.random.Generator) -> np.ndarray:
     return pos
 
 
+def full_evaluation(pos: np.ndarray, model: Model):
+    """The full velocity evaluation of ``model`` at ``pos``, as the integrators call it (with its Verlet list)."""
+    verlet = VerletList(model.contact_range, 0.5)
+    return lambda: model.velocities(pos, verlet.update(pos))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[500, 2000, 8000])
-    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--repeat", type=int, default=25)
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
     print(f"numpy {np.__version__}, numba {numba.__version__}, pystokes {'installed' if Rbm else 'NOT installed'}")
     print()
-    print("| layout | N | full [ms] | numba [ms] | numpy [ms] | pystokes [ms] | numba pairs/s | numpy/numba | pystokes/full | pystokes/numba | RPY vs PyStokes |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| layout | N | full [ms] | full mixed [ms] | numba [ms] | numpy [ms] | pystokes [ms] | numba pairs/s | numpy/numba | "
+          "pystokes/full | pystokes/full mixed | pystokes/numba | RPY vs PyStokes |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for dim, layout in ((2, "monolayer"), (3, "3D ball")):
         for n in args.sizes:
             pos = packing(n, dim, rng)
@@ -79,13 +87,10 @@ def main() -> None:
             gravity[:, 0] = 1e-3
             direct = make_mobility(radii, dim, "paper", "numba")
             dense = make_mobility(radii, dim, "paper", "numpy")
-            model = Model(radii, gravity, wall=False, mobility=direct)
-            verlet = VerletList(model.contact_range, 0.5)
-
-            def full() -> None:
-                model.velocities(pos, verlet.update(pos))
-
-            t_full = best_time(full, args.repeat)
+            t_full, t_mixed = (
+                best_time(full_evaluation(pos, Model(radii, gravity, wall=False, mobility=mobility)), args.repeat)
+                for mobility in (direct, make_mobility(radii, dim, "paper", "numba", precision="mixed"))
+            )
             t_numba = best_time(lambda: direct.apply(pos, forces), args.repeat)
             t_numpy = best_time(lambda: dense.apply(pos, forces), max(1, args.repeat // 3))
             t_ps, agree = float("nan"), float("nan")
@@ -109,8 +114,9 @@ def main() -> None:
                 agree = float(np.abs(v_ps - v_ours).max() / np.abs(v_ours).max())
             rate = n * (n - 1) / t_numba
             print(
-                f"| {layout} | {n} | {t_full * 1e3:.3f} | {t_numba * 1e3:.3f} | {t_numpy * 1e3:.1f} | {t_ps * 1e3:.1f} | "
-                f"{rate:.3g} | {t_numpy / t_numba:.0f}x | {t_ps / t_full:.0f}x | {t_ps / t_numba:.0f}x | {agree:.1e} |",
+                f"| {layout} | {n} | {t_full * 1e3:.3f} | {t_mixed * 1e3:.3f} | {t_numba * 1e3:.3f} | {t_numpy * 1e3:.1f} | "
+                f"{t_ps * 1e3:.1f} | {rate:.3g} | {t_numpy / t_numba:.0f}x | {t_ps / t_full:.1f}x | {t_ps / t_mixed:.1f}x | "
+                f"{t_ps / t_numba:.1f}x | {agree:.1e} |",
                 flush=True,
             )
 

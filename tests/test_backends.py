@@ -28,7 +28,7 @@ def cloud(dim: int, n: int, seed: int):
 @pytest.mark.parametrize("tolerance", [1e-3, 1e-6, 1e-9])
 def test_fmm_is_within_its_tolerance(dim, kernel, tolerance):
     pos, radii, f = cloud(dim, 1500, seed=dim)
-    ref = make_mobility(radii, dim, kernel, "numba").apply(pos, f)
+    ref = make_mobility(radii, dim, kernel, "numba", precision="double").apply(pos, f)
     v = make_mobility(radii, dim, kernel, "fmm", tolerance=tolerance).apply(pos, f)
     assert np.linalg.norm(v - ref) / np.linalg.norm(ref) < tolerance
 
@@ -38,7 +38,7 @@ def test_fmm_is_within_its_tolerance(dim, kernel, tolerance):
 @pytest.mark.parametrize("tile", [None, 37])
 def test_jax_equals_the_direct_sum(dim, kernel, tile):
     pos, radii, f = cloud(dim, 400, seed=5 + dim)
-    ref = make_mobility(radii, dim, kernel, "numba").apply(pos, f)
+    ref = make_mobility(radii, dim, kernel, "numba", precision="double").apply(pos, f)
     v = make_mobility(radii, dim, kernel, "jax", tile=tile).apply(pos, f)
     assert np.abs(v - ref).max() <= 1e-10 * np.abs(ref).max()
 
@@ -53,7 +53,7 @@ def test_mixed_precision_is_within_its_bound(dim, kernel):
     for n, seed in ((300, 1), (3000, 2)):
         pos, radii, f = cloud(dim, n, seed)
         pos = pos + 1e3 * np.r_[1.0, np.zeros(dim - 1)]  # far from the origin, as a run's tail is
-        ref = make_mobility(radii, dim, kernel, "numba").apply(pos, f)
+        ref = make_mobility(radii, dim, kernel, "numba", precision="double").apply(pos, f)
         mixed = make_mobility(radii, dim, kernel, "numba", precision="mixed")
         v = mixed.apply(pos, f)
         err = np.abs(v - ref).max() / np.abs(ref).max()
@@ -65,7 +65,7 @@ def test_the_fmm_and_jax_back_ends_run_end_to_end(tmp_path):
     from powdercloud import runs
 
     overrides = {"setup.n": 60, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01, "run.integrator": "euler"}
-    ref = runs.start("circle", tmp_path / "numba", overrides=overrides).trajectory()
+    ref = runs.start("circle", tmp_path / "numba", overrides={**overrides, "run.backend_options": {"precision": "double"}}).trajectory()
     for backend, options in (("fmm", {"tolerance": 1e-9}), ("jax", {})):
         run = runs.start("circle", tmp_path / backend, overrides={**overrides, "run.backend": backend, "run.backend_options": options})
         assert run.resolved["backend"] == backend
@@ -81,7 +81,7 @@ def test_batched_jax_replicas_equal_the_cpu_engine():
         t_end, interval = 200 * p.time_unit, 50 * p.time_unit
         batched = simulate_batched(configs, p, t_end, interval)
         for config, traj in zip(configs, batched):
-            ref = simulate(config, p, t_end, interval, integrator="euler")
+            ref = simulate(config, p, t_end, interval, integrator="euler", backend_options={"precision": "double"})
             assert [f.time for f in traj.frames] == [f.time for f in ref.frames]
             for a, b in zip(traj.frames, ref.frames):
                 assert np.abs(a.positions - b.positions).max() < 1e-10
@@ -98,5 +98,5 @@ def test_auto_chooses_by_size():
         with pytest.raises(ValueError, match="crossover must be a whole number"):
             make_mobility(radii, 2, "paper", "auto", crossover=bad)
     pos, _, f = cloud(2, 300, seed=9)
-    ref = make_mobility(radii, 2, "paper", "numba").apply(pos, f)
+    ref = make_mobility(radii, 2, "paper", "numba", precision="double").apply(pos, f)
     assert np.linalg.norm(op.apply(pos, f) - ref) / np.linalg.norm(ref) < 1e-8

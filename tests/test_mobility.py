@@ -27,6 +27,11 @@ def random_unit(rng: np.random.Generator, dim: int) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
+def exact_product(pos, radii, f, kernel, backend):
+    """:func:`mobility_product` in float64 (the direct sum's mixed precision has its own bound, test_backends)."""
+    return mobility_product(pos, radii, f, kernel, backend, **({"precision": "double"} if backend == "numba" else {}))
+
+
 def pair_block(kernel: str, ri, rj, ai: float, aj: float, via: str) -> np.ndarray:
     """The block M_ij (velocity of i per unit force on j) of a two-particle system.
 
@@ -42,7 +47,7 @@ def pair_block(kernel: str, ri, rj, ai: float, aj: float, via: str) -> np.ndarra
     for b in range(dim):
         f = np.zeros((2, dim))
         f[1, b] = 1.0
-        cols.append(mobility_product(pos, radii, f, kernel, backend=via)[0])
+        cols.append(exact_product(pos, radii, f, kernel, via)[0])
     return np.array(cols).T
 
 
@@ -159,8 +164,8 @@ def test_monolayer_equals_3d_slice(kernel, backend, seed, n, drop):
     f3 = np.zeros((n, 3))
     pos3[:, keep] = pos2
     f3[:, keep] = f2
-    v2 = mobility_product(pos2, radii, f2, kernel, backend)
-    v3 = mobility_product(pos3, radii, f3, kernel, backend)
+    v2 = exact_product(pos2, radii, f2, kernel, backend)
+    v3 = exact_product(pos3, radii, f3, kernel, backend)
     np.testing.assert_allclose(v2, v3[:, keep], rtol=1e-12, atol=1e-14 * np.abs(v2).max())
     assert np.abs(v3[:, drop]).max() <= 1e-15 * np.abs(v2).max()
 
@@ -188,7 +193,7 @@ def test_self_mobility_and_none_kernel():
             np.testing.assert_allclose(m[i, :, i, :], np.eye(3) / (6 * math.pi * radii[i]), rtol=1e-15)
     for backend in ("numba", "numpy"):
         np.testing.assert_allclose(
-            mobility_product(pos, radii, f, "none", backend), f / (6 * math.pi * radii[:, None]), rtol=1e-15
+            exact_product(pos, radii, f, "none", backend), f / (6 * math.pi * radii[:, None]), rtol=1e-15
         )
 
 
@@ -265,8 +270,8 @@ def test_numba_matches_numpy_reference(kernel, dim, threads, seed, n, box):
     before = numba.get_num_threads()
     numba.set_num_threads(threads)
     try:
-        fast = mobility_product(pos, radii, f, kernel, backend="numba")
-        again = mobility_product(pos, radii, f, kernel, backend="numba")
+        fast = exact_product(pos, radii, f, kernel, "numba")
+        again = exact_product(pos, radii, f, kernel, "numba")
     finally:
         numba.set_num_threads(before)
     ref = mobility_product(pos, radii, f, kernel, backend="numpy")
@@ -289,7 +294,7 @@ def test_thread_counts_agree_and_each_is_deterministic():
     try:
         for t in range(1, numba.config.NUMBA_NUM_THREADS + 1):
             numba.set_num_threads(t)
-            runs = [mobility_product(pos, radii, f, "paper") for _ in range(3)]
+            runs = [exact_product(pos, radii, f, "paper", "numba") for _ in range(3)]
             assert all(np.array_equal(runs[0], r) for r in runs[1:])
             results[t] = runs[0]
     finally:
@@ -417,7 +422,7 @@ def test_an_operator_is_prepared_once_and_checks_its_input():
         op = make_mobility(radii, 2, "rpy", backend)
         assert op.name == backend and op.kernel.name == "rpy" and op.kernel.symmetric and op.n == 30
         np.testing.assert_array_equal(op.apply(pos, f), mobility_product(pos, radii, f, "rpy", backend))
-        assert op.describe() == {"backend": backend, "kernel": "rpy", **({"precision": "double"} if backend == "numba" else {})}
+        assert op.describe() == {"backend": backend, "kernel": "rpy", **({"precision": "mixed"} if backend == "numba" else {})}
     with pytest.raises(ValueError, match=r"positions must have shape \(30, 2\)"):
         op.apply(pos[:10], f[:10])
     with pytest.raises(ValueError, match="unknown mobility back end 'gpu'; choose one of " + ", ".join(BACKENDS)):

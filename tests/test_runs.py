@@ -124,7 +124,7 @@ def test_start_refuses_a_folder_that_holds_a_run(cli_reference):
 def test_the_numpy_back_end_runs_end_to_end(tmp_path):
     """A whole run on the dense NumPy reference, recorded in the manifest, agrees with the compiled sum."""
     overrides = {"setup.n": 40, "run.t_end_ms": 0.05, "run.frame_interval_ms": 0.01}
-    fast = runs.start("circle", tmp_path / "numba", overrides=overrides)
+    fast = runs.start("circle", tmp_path / "numba", overrides={**overrides, "run.backend_options": {"precision": "double"}})
     slow = runs.start("circle", tmp_path / "numpy", overrides={**overrides, "run.backend": "numpy"})
     assert slow.resolved["backend"] == "numpy" and fast.resolved["backend"] == "auto"
     a, b = fast.trajectory(), slow.trajectory()
@@ -164,3 +164,23 @@ def test_python_m_powdercloud_lists_every_command():
     from importlib.metadata import version as dist_version
 
     assert version.stdout.strip() == f"powdercloud {dist_version('powdercloud')}"
+
+
+def test_a_run_records_its_back_end_options_and_an_older_run_continues_in_float64(tmp_path):
+    """Every back-end option goes into the run's config, so a later change of a default cannot change
+    a run when it is continued; a manifest from before they were recorded (no precision: float64 was
+    the default then) continues in float64."""
+    from powdercloud.mobility.auto import FMM_CROSSOVER_N
+    from powdercloud.runs import session
+
+    overrides = {"setup.n": 40, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01}
+    run = runs.start("circle", tmp_path / "run", overrides=overrides)
+    options = run.manifest["config"]["run"]["backend_options"]
+    assert options["precision"] == "mixed" and options["crossover"] == FMM_CROSSOVER_N
+    assert 'precision = "mixed"' in (tmp_path / "run" / "config.toml").read_text()
+    sim, _, _ = session._restore(tmp_path / "run", run.manifest)
+    assert sim.model.mobility.options["precision"] == "mixed"
+    older = json.loads(json.dumps(run.manifest))
+    del older["config"]["run"]["backend_options"]["precision"]
+    sim, _, _ = session._restore(tmp_path / "run", older)
+    assert sim.model.mobility.options["precision"] == "double"

@@ -25,7 +25,7 @@ A run is described by three tables, each field in the unit its name says::
     backend = "auto"          # numba below the FMM crossover N, fmm above; or numba, numpy, fmm, jax
     integrator = "rkc"        # or "euler"
     [run.integrator_options]  # keyword options of the integrator, e.g. delta = 0.02 for rkc
-    [run.backend_options]     # keyword options of the back end, e.g. precision = "mixed" for numba
+    [run.backend_options]     # keyword options of the back end, e.g. precision = "double" for numba
     force = false             # allow dt above the stability limit (2 x the default)
 
 :func:`load_config` reads such a file; every error names the field, the bad value and the allowed
@@ -174,7 +174,7 @@ class RunSettings(_Table):
     kernel: str = Field("paper", description="hydrodynamic kernel")
     backend: str = Field("auto", description="mobility back end")
     backend_options: dict[str, float | int | str] = Field(
-        default_factory=dict, description="keyword options of the back end, e.g. precision = 'mixed' for numba"
+        default_factory=dict, description="keyword options of the back end, e.g. precision = 'double' for numba"
     )
     integrator: str = Field(DEFAULT_INTEGRATOR, description="time integrator")
     integrator_options: dict[str, float | int] = Field(
@@ -359,8 +359,9 @@ class ResolvedRun:
     Attributes
     ----------
     config : RunConfig
-        With ``n``, ``t_end_ms``, ``frame_interval_ms`` and (where the integrator has one) ``dt_s``
-        set: what the manifest stores.
+        With ``n``, ``t_end_ms``, ``frame_interval_ms``, (where the integrator has one) ``dt_s`` and
+        every back-end option set: what the manifest stores, so that a run continues with the options
+        it started with even where a later version changes a default.
     params : PhysicalParams
     plane : str
         Simulated plane of the set-up.
@@ -446,6 +447,11 @@ def default_t_end_ms(a_p_mm: float) -> float:
         return DEFAULT_T_END_MS
 
 
+def backend_defaults(backend: str) -> dict[str, Any]:
+    """The default options of mobility back end ``backend`` that a config file can hold (not None)."""
+    return {k: v for k, v in backend_class(backend).option_names().items() if v is not None}
+
+
 def resolve(config: RunConfig, plane: str, labels: Mapping[str, str] | None = None) -> ResolvedRun:
     """Fill the defaults of ``config`` for a set-up in ``plane`` and check the time step rule.
 
@@ -491,7 +497,8 @@ def resolve(config: RunConfig, plane: str, labels: Mapping[str, str] | None = No
     full = config.model_copy(
         update={
             "setup": config.setup.model_copy(update={"n": n}),
-            "run": r.model_copy(update={"t_end_ms": t_end_ms, "frame_interval_ms": fi_ms, "dt_s": dt_s}),
+            "run": r.model_copy(update={"t_end_ms": t_end_ms, "frame_interval_ms": fi_ms, "dt_s": dt_s,
+                                        "backend_options": {**backend_defaults(r.backend), **r.backend_options}}),
         }
     )
     return ResolvedRun(full, params, plane, t_end, fi, dt, dt_default, dt_limit, n_frames, steps_per_frame)

@@ -17,6 +17,8 @@ evaluation; :func:`mobility_product` is the one-off convenience.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -45,6 +47,7 @@ def mobility_product(
     forces: ArrayLike,
     kernel: str = "paper",
     backend: str = "numba",
+    **options: Any,
 ) -> NDArray[np.float64]:
     """Particle velocities induced by given forces through the fluid (paper Eqs. 4 and 8-9).
 
@@ -62,8 +65,10 @@ def mobility_product(
         Force on each particle in units of k_n a_p.
     kernel : {"paper", "rpy", "none"}
         Pair tensor; see the module docstring.
-    backend : {"numba", "numpy"}
-        Implementation.
+    backend : str
+        Implementation (:data:`BACKENDS`).
+    **options
+        Its options, e.g. ``precision="double"`` for ``numba``.
 
     Returns
     -------
@@ -78,4 +83,4 @@ def mobility_product(
     a = np.asarray(radii, dtype=np.float64)
     if a.shape != (pos.shape[0],):
         raise ValueError(f"radii must have shape ({pos.shape[0]},), got {a.shape}")
-    return cls(a, pos.shape[1], kernel).apply(pos, forces)
+    return cls(a, pos.shape[1], kernel, **options).apply(pos, forces)

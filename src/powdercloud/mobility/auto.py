@@ -1,9 +1,9 @@
 """The ``"auto"`` back end: the direct sum below a measured crossover N, the FMM above it.
 
 The crossover is where the FMM (the PyPI wheel of fmm3dpy, one core, the default tolerance 1e-6)
-becomes faster than the direct float64 sum on two cores: measured on the development machine, the
-direct sum costs 4.6 s at N = 10^5 and grows as N^2, the FMM 17.5 s there and grows as N^1.1, so they
-cross near N = 4 x 10^5 (benchmarks/scaling.py, benchmarks/fmm_builds.py; docs/performance.md).
+becomes faster than the default direct sum (mixed precision, two cores): measured, 26.0 s against
+10.4 s at N = 2 x 10^5, 32.6 s against 24.9 s at 3 x 10^5, 46.7 s against 67.4 s at 5 x 10^5, so
+they cross near N = 4 x 10^5 (benchmarks/scaling.py; docs/performance.md).
 With fmm3dpy built with OpenMP (tools/build_fmm3dpy_openmp.sh) or a looser tolerance it comes
 earlier: ``crossover`` sets it per run.  Operators on subsets (the integrator's
 spectral estimate over the touching particles) choose again by their own size.
@@ -17,12 +17,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .base import MobilityOperator, backend_class
+from .direct import DEFAULT_PRECISION
 from .fmm import DEFAULT_TOLERANCE
 
 __all__ = ["AutoMobility", "FMM_CROSSOVER_N"]
 
 FMM_CROSSOVER_N = 400_000
-"""Particles from which ``"auto"`` uses the FMM (monolayer, paper kernel, PyPI wheel; docs/performance.md)."""
+"""Particles from which ``"auto"`` uses the FMM (monolayer, paper kernel, PyPI wheel, against the mixed
+direct sum; docs/performance.md)."""
 
 
 class AutoMobility(MobilityOperator):
@@ -33,7 +35,7 @@ class AutoMobility(MobilityOperator):
 
     name = "auto"
 
-    def __init__(self, radii, dim: int, kernel="paper", precision: str = "double", tolerance: float = DEFAULT_TOLERANCE,
+    def __init__(self, radii, dim: int, kernel="paper", precision: str = DEFAULT_PRECISION, tolerance: float = DEFAULT_TOLERANCE,
                  crossover: int = FMM_CROSSOVER_N, **options: Any) -> None:
         super().__init__(radii, dim, kernel, **options)
         if isinstance(crossover, bool) or not isinstance(crossover, (int, np.integer)) or crossover < 1:

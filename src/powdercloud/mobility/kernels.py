@@ -5,10 +5,11 @@ contributes ``A_ij F_j + B_ij (d . F_j) d`` to the velocity of ``i``.  All quant
 dimensionless (lengths in a_p, viscosity 1): the self-mobility is ``1 / (6 pi a_i)`` and the Stokes
 prefactor is ``1 / (8 pi)`` (paper Eq. 9).
 
-Each function takes ``(r2, a_i, a_j, 1/a_i, 1/a_j)`` and returns ``(A_ij, B_ij, A_ji, B_ji)`` so that
-one visit of an unordered pair serves both directions.  The inverse radii come precomputed so that
-no kernel needs more than one division per pair, and the branches are written as selects: both keep
-the pair loop vectorised.
+Each function takes ``(r2, p_i, p_j, q_i, q_j)`` and returns ``(A_ij, B_ij, A_ji, B_ji)`` so that
+one visit of an unordered pair serves both directions.  ``p`` and ``q`` are two per-particle constants
+the kernel chooses (its ``parameters`` function of the radii: ``(a, 1/a)`` for RPY, ``((2/3) a^2, 2 a^2)``
+for the paper's tensor), computed once per run so that the pair loop spends no division and no
+multiplication on them.  Branches are written as selects: both keep the pair loop vectorised.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Callable
 
 import numba
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = [
     "Kernel",
@@ -30,6 +32,8 @@ __all__ = [
     "rpy_coefficients",
     "paper_coefficients32",
     "rpy_coefficients32",
+    "paper_parameters",
+    "rpy_parameters",
     "PAPER",
     "RPY",
     "NONE",
@@ -43,21 +47,34 @@ _INV_6PI = 1.0 / (6.0 * math.pi)
 def _paper(ftype):
     """The paper's kernel in floating-point type ``ftype`` (its constants typed so, so that float32
     arithmetic stays float32 in the compiled loop)."""
-    inv_8pi, two_thirds, one, three = ftype(_INV_8PI), ftype(2.0 / 3.0), ftype(1.0), ftype(3.0)
+    inv_8pi, one = ftype(_INV_8PI), ftype(1.0)
 
     @numba.njit(inline="always", fastmath=True, error_model="numpy")
-    def paper_coefficients(r2, ai, aj, inv_ai, inv_aj):
+    def paper_coefficients(r2, alpha_i, alpha_j, beta_i, beta_j):
         """The paper's tensor, Eq. (3c): J = (1/r)[I + r̂r̂ + (2/3)(a_j/r)^2 (I - 3 r̂r̂)], source radius a_j.
 
-        For unequal radii this is not symmetric: the velocity induced at i uses the radius of j only.
+        Reads the particle parameters ``alpha = (2/3) a^2`` and ``beta = 3 alpha = 2 a^2``
+        (:func:`paper_parameters`).  With ``c = 1/(8πr)`` and ``w = c/r^2``: ``A_ij = c + alpha_j w``
+        and ``B_ij = w - beta_j w / r^2``.  For unequal radii this is not symmetric: the velocity
+        induced at i uses the radius of j only.
         """
         inv_r2 = one / r2
         c = inv_8pi * math.sqrt(inv_r2)
-        cj = two_thirds * aj * aj * inv_r2
-        ci = two_thirds * ai * ai * inv_r2
-        return c * (one + cj), c * (one - three * cj) * inv_r2, c * (one + ci), c * (one - three * ci) * inv_r2
+        w = c * inv_r2
+        w2 = w * inv_r2
+        return c + alpha_j * w, w - beta_j * w2, c + alpha_i * w, w - beta_i * w2
 
     return paper_coefficients
+
+
+def paper_parameters(radii: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The per-particle constants of the paper's pair formula: ``((2/3) a^2, 2 a^2)``."""
+    return 2.0 / 3.0 * radii**2, 2.0 * radii**2
+
+
+def rpy_parameters(radii: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The per-particle constants of the RPY pair formula: ``(a, 1/a)``."""
+    return radii, 1.0 / radii
 
 
 def _rpy(ftype):
@@ -116,10 +133,12 @@ class Kernel:
     summary : str
         One line for help texts.
     coefficients : callable or None
-        A numba function ``(r2, a_i, a_j, 1/a_i, 1/a_j) -> (A_ij, B_ij, A_ji, B_ji)`` (module
+        A numba function ``(r2, p_i, p_j, q_i, q_j) -> (A_ij, B_ij, A_ji, B_ji)`` (module
         docstring), float64; None for a kernel without pair coupling (self-mobility only).
     coefficients32 : callable or None
         The same in float32 arithmetic (the mixed-precision pair sum).
+    parameters : callable or None
+        ``radii -> (p, q)``: the per-particle constants ``coefficients`` reads.
     wall : bool
         Whether the kernel depends on the heights above the slope (it is then not a function of the
         pair's separation alone, and has its own direct sum, :mod:`.wall`).
@@ -132,6 +151,7 @@ class Kernel:
     coefficients: Callable | None
     symmetric: bool
     coefficients32: Callable | None = None
+    parameters: Callable | None = None
     wall: bool = False
 
     @property
@@ -140,9 +160,10 @@ class Kernel:
         return self.coefficients is not None or self.wall
 
 
-PAPER = Kernel("paper", "the paper's Eq. 3 tensor, source radius only", paper_coefficients, False, paper_coefficients32)
+PAPER = Kernel("paper", "the paper's Eq. 3 tensor, source radius only", paper_coefficients, False, paper_coefficients32,
+               paper_parameters)
 RPY = Kernel("rpy", "symmetric Rotne-Prager-Yamakawa for unequal spheres, with overlap branches", rpy_coefficients, True,
-             rpy_coefficients32)
+             rpy_coefficients32, rpy_parameters)
 NONE = Kernel("none", "no drag coupling, Stokes drag F/(6 pi a) only: the paper's control", None, symmetric=True)
 RPY_WALL = Kernel("rpy-wall", "RPY corrected for the no-slip slope (Swan & Brady 2007): screened, not the paper's", None,
                   symmetric=True, wall=True)

@@ -448,6 +448,11 @@ def _restore(run_dir: Path, manifest: dict) -> tuple[Simulation, ResolvedRun, Pr
     if setup.get("path") and not Path(setup["path"]).is_absolute():
         setup["path"] = str((run_dir / setup["path"]).resolve())
     data["setup"] = setup
+    run = dict(data["run"])
+    if run.get("backend", "auto") in ("numba", "auto") and "precision" not in run.get("backend_options", {}):
+        # a manifest from before the options were recorded: float64 was then the default
+        run["backend_options"] = {**run.get("backend_options", {}), "precision": "double"}
+    data["run"] = run
     config = config_from_dict(data, str(run_dir / MANIFEST))
     resolved = resolve(config, manifest["setup"]["plane"])
     state, path, problems = latest_checkpoint(run_dir)
