@@ -114,11 +114,3 @@ def test_psi6_of_lattices():
     rng = np.random.default_rng(1)
     gas = rng.uniform(0, 60, size=(400, 2))
     assert mean_psi6(gas) < 0.6 < mean_psi6(hexagonal)
-
-
-def test_the_paper_campaign_stays_in_float64():
-    """The committed replicas ran in float64; new ones join them in it, whatever the library's default."""
-    from powdercloud.campaign import paper_campaign
-
-    assert paper_campaign().base["run"]["backend_options"] == {"precision": "double"}
-    assert paper_campaign(base={"run": {"t_end_ms": 0.1}}).base["run"] == {"backend_options": {"precision": "double"}, "t_end_ms": 0.1}

@@ -44,8 +44,8 @@ def paper_campaign(
 ) -> EnsembleSpec:
     """The paper's campaign as an ensemble: setups × sizes × replicas, plus the no-drag controls.
 
-    Every run uses the paper's N = 2000, its end time for the size, 100 frames, the paper kernel, the
-    default integrator and the direct sum in float64 (in which the committed replicas ran); ``base`` (run configuration tables) changes that for every run (e.g. a
+    Every run uses the paper's N = 2000, its end time for the size, 100 frames, the paper kernel and
+    the default integrator; ``base`` (run configuration tables) changes that for every run (e.g. a
     small N and a short end time for a quick check; the name then says so).  A campaign with fewer
     replicas is the first replicas of a larger one (replica k's seed does not depend on the number
     of replicas).
@@ -54,8 +54,7 @@ def paper_campaign(
     if controls:
         sweeps.append({"setup.name": list(setups), "physics.a_p_mm": [CONTROL_SIZE_MM], "run.kernel": ["none"]})
     tag = f"r{replicas}-" + "-".join(f"{float(s):g}" for s in sizes) + "mm-" + "-".join(setups) + ("" if controls else "-nocontrols")
-    # float64: the replicas in docs/campaign ran in it, before mixed precision became the default
-    tables: dict[str, Any] = {"setup": {"n": 2000}, "run": {"backend_options": {"precision": "double"}}}
+    tables: dict[str, Any] = {"setup": {"n": 2000}}
     for table, fields in (base or {}).items():
         tables.setdefault(table, {}).update(fields)
     name = f"paper-{tag}" if base is None else f"custom-{tag}"
