@@ -40,7 +40,7 @@ for _ in range(repeat):
     v = op.apply(pos, f)
     times.append(time.perf_counter() - t0)
 if direct:
-    ref = make_mobility(radii, 2, "paper", "numba").apply(pos, f)
+    ref = make_mobility(radii, 2, "paper", "numba", precision="double").apply(pos, f)
     err = float(np.linalg.norm(v - ref) / np.linalg.norm(ref))
 else:  # the exact sum at 500 sampled particles
     rows = rng.choice(n, 500, replace=False)

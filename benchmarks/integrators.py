@@ -33,6 +33,9 @@ from powdercloud.params import PhysicalParams, paper_sizes
 from powdercloud.simulation import Simulation
 from powdercloud.state import Configuration
 
+F64 = {"precision": "double"}
+"""Every run but the mixed-precision one is in float64 (the library's default is mixed)."""
+
 # run lengths as fractions of the paper's t_end (20, 10, 5 ms): Euler at 1 mm is 10^5-10^6 steps
 FRACTION = {1.0: 0.2, 2.5: 0.5, 5.0: 1.0}
 
@@ -90,7 +93,7 @@ def main() -> None:
           f"numpy {np.__version__}, numba {numba.__version__}; N = {args.n}")
     warm = setups.circle(60, params=PhysicalParams(), seed=0)
     for name in ("euler", "rkc"):
-        Simulation(warm, PhysicalParams(), integrator=name).run(200.0, 100.0)
+        Simulation(warm, PhysicalParams(), integrator=name, backend_options=F64).run(200.0, 100.0)
     Simulation(warm, PhysicalParams(), backend_options={"precision": "mixed"}).run(200.0, 100.0)
     print()
     print("| set-up | a_p [mm] | t [ms] | Euler dt | far/10^3 t: Euler, RKC | gain evals | gain wall | RMS v_f RKC | RMS v_f Euler dt | "
@@ -104,11 +107,11 @@ def main() -> None:
         for name in args.setups:
             config = setups.make_setup(name, n=args.n, params=params, seed=args.seed)
             dt = ExplicitEuler.default_dt(config.plane)
-            euler = run(config, params, t_end, args.frames, integrator="euler")
-            half = run(config, params, t_end, args.frames, integrator="euler", dt=dt / 2)
-            rkc = run(config, params, t_end, args.frames)
+            euler = run(config, params, t_end, args.frames, integrator="euler", backend_options=F64)
+            half = run(config, params, t_end, args.frames, integrator="euler", dt=dt / 2, backend_options=F64)
+            rkc = run(config, params, t_end, args.frames, backend_options=F64)
             mixed = run(config, params, t_end, args.frames, backend_options={"precision": "mixed"})
-            moved = run(nudged(config, 1e-9, args.seed), params, t_end, args.frames)
+            moved = run(nudged(config, 1e-9, args.seed), params, t_end, args.frames, backend_options=F64)
             c = rkc["counters"]
             print(
                 f"| {name} | {a_p_mm:g} | {t_ms:g} | {dt:g} | {1e3 * euler['n_far'] / t_end:.1f}, {1e3 * rkc['n_far'] / t_end:.2f} | "
@@ -124,13 +127,14 @@ def main() -> None:
     params = PhysicalParams(a_p=float(a_p_mm) * 1e-3)
     t_end = FRACTION.get(float(a_p_mm), 1.0) * paper_sizes(float(a_p_mm)).t_end / params.time_unit
     config = setups.make_setup(name, n=args.n, params=params, seed=args.seed)
-    ref = run(config, params, t_end, args.frames, integrator="euler", dt=ExplicitEuler.default_dt(config.plane) / 2)
+    ref = run(config, params, t_end, args.frames, integrator="euler", dt=ExplicitEuler.default_dt(config.plane) / 2,
+              backend_options=F64)
     print()
     print(f"convergence ({name}, a_p = {a_p_mm} mm, against Euler at dt/2):")
     print("| delta [a_p] | far-field evaluations | RMS v_f | max position difference at the end [a_p] |")
     print("|---|---|---|---|")
     for delta in args.deltas:
-        res = run(config, params, t_end, args.frames, integrator_options={"delta": delta})
+        res = run(config, params, t_end, args.frames, integrator_options={"delta": delta}, backend_options=F64)
         print(f"| {delta:g} | {res['n_far']:.0f} | {100 * rms(res, ref):.3f} % | "
               f"{np.abs(res['positions'] - ref['positions']).max():.3g} |", flush=True)
 

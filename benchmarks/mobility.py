@@ -85,7 +85,7 @@ def main() -> None:
             forces = rng.normal(size=(n, dim))
             gravity = np.zeros((n, dim))
             gravity[:, 0] = 1e-3
-            direct = make_mobility(radii, dim, "paper", "numba")
+            direct = make_mobility(radii, dim, "paper", "numba", precision="double")
             dense = make_mobility(radii, dim, "paper", "numpy")
             t_full, t_mixed = (
                 best_time(full_evaluation(pos, Model(radii, gravity, wall=False, mobility=mobility)), args.repeat)

@@ -167,20 +167,25 @@ def test_python_m_powdercloud_lists_every_command():
 
 
 def test_a_run_records_its_back_end_options_and_an_older_run_continues_in_float64(tmp_path):
-    """Every back-end option goes into the run's config, so a later change of a default cannot change
-    a run when it is continued; a manifest from before they were recorded (no precision: float64 was
-    the default then) continues in float64."""
+    """The manifest records every back-end option with its default, so a later change of a default
+    cannot change a run when it is continued; a manifest from before they were recorded continues in
+    float64 (the default then).  The config stays as given, so a copy can change the back end."""
     from powdercloud.mobility.auto import FMM_CROSSOVER_N
     from powdercloud.runs import session
 
     overrides = {"setup.n": 40, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01}
     run = runs.start("circle", tmp_path / "run", overrides=overrides)
-    options = run.manifest["config"]["run"]["backend_options"]
+    options = run.resolved["backend_options"]
     assert options["precision"] == "mixed" and options["crossover"] == FMM_CROSSOVER_N
-    assert 'precision = "mixed"' in (tmp_path / "run" / "config.toml").read_text()
+    assert run.manifest["config"]["run"]["backend_options"] == {}
     sim, _, _ = session._restore(tmp_path / "run", run.manifest)
     assert sim.model.mobility.options["precision"] == "mixed"
     older = json.loads(json.dumps(run.manifest))
-    del older["config"]["run"]["backend_options"]["precision"]
+    del older["resolved"]["backend_options"]
     sim, _, _ = session._restore(tmp_path / "run", older)
     assert sim.model.mobility.options["precision"] == "double"
+    for backend in ("numba", "fmm"):  # a copy of the run on another back end
+        copy = runs.plan(tmp_path / "run" / "manifest.json", overrides={"run.backend": backend})
+        assert copy.resolved.config.run.backend == backend
+    wall = runs.plan("circle", overrides={**overrides, "run.kernel": "rpy-wall"})
+    assert wall.resolved.backend_options == {}  # the wall sum has no options

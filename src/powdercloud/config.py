@@ -359,9 +359,8 @@ class ResolvedRun:
     Attributes
     ----------
     config : RunConfig
-        With ``n``, ``t_end_ms``, ``frame_interval_ms``, (where the integrator has one) ``dt_s`` and
-        every back-end option set: what the manifest stores, so that a run continues with the options
-        it started with even where a later version changes a default.
+        With ``n``, ``t_end_ms``, ``frame_interval_ms`` and (where the integrator has one) ``dt_s``
+        set: what the manifest stores.
     params : PhysicalParams
     plane : str
         Simulated plane of the set-up.
@@ -395,6 +394,16 @@ class ResolvedRun:
         """The fixed step actually taken: frame interval / steps per frame (dimensionless), or None."""
         return None if self.steps_per_frame is None else self.frame_interval / self.steps_per_frame
 
+    @property
+    def backend_options(self) -> dict[str, Any]:
+        """The back end's options with its defaults filled in, as the run uses them (none for a kernel
+        that feels the slope: its direct sum has no options).  The manifest records them, and a run
+        continues with them even where a later version changes a default."""
+        r = self.config.run
+        if KERNELS[r.kernel].wall:
+            return {}
+        return {**backend_defaults(r.backend), **r.backend_options}
+
     def summary(self) -> dict[str, Any]:
         """Every resolved parameter, SI and dimensionless, for the manifest."""
         p, tu = self.params, self.params.time_unit
@@ -405,6 +414,7 @@ class ResolvedRun:
             "plane": self.plane,
             "kernel": r.kernel,
             "backend": r.backend,
+            "backend_options": self.backend_options,
             "integrator": r.integrator,
             "physics_si": p.to_dict(),
             "dimensionless": {
@@ -497,8 +507,7 @@ def resolve(config: RunConfig, plane: str, labels: Mapping[str, str] | None = No
     full = config.model_copy(
         update={
             "setup": config.setup.model_copy(update={"n": n}),
-            "run": r.model_copy(update={"t_end_ms": t_end_ms, "frame_interval_ms": fi_ms, "dt_s": dt_s,
-                                        "backend_options": {**backend_defaults(r.backend), **r.backend_options}}),
+            "run": r.model_copy(update={"t_end_ms": t_end_ms, "frame_interval_ms": fi_ms, "dt_s": dt_s}),
         }
     )
     return ResolvedRun(full, params, plane, t_end, fi, dt, dt_default, dt_limit, n_frames, steps_per_frame)

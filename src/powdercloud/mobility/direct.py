@@ -52,7 +52,7 @@ def _build(kernel: str, dim: int, mixed: bool = False) -> Callable:
     would lose it in the tail of a long flow).  Each row sums at most ``_ROW_CHUNK`` terms in float32
     before adding them to its float64 velocity, and each thread adds at most ``_FLUSH_ROWS`` rows'
     terms to a particle in float32 before adding those to its float64 buffer, so no float32 sum is
-    longer than a few hundred terms at any N.  The self term stays float64.
+    longer than about 10^3 terms at any N.  The self term stays float64.
 
     Not cached on disk, on purpose: numba's cached object code and the code it JIT-compiles in the
     process that compiles it give results that differ in the last bits for this fastmath loop

@@ -441,6 +441,19 @@ def resume(
     return open_run(run_dir)
 
 
+def recorded_backend_options(manifest: dict) -> dict[str, Any]:
+    """The back-end options a run was made with: as its manifest resolved them, or, for a manifest from
+    before they were recorded, as its config gave them, with float64 for the direct sum (then the
+    default)."""
+    if "backend_options" in manifest["resolved"]:
+        return dict(manifest["resolved"]["backend_options"])
+    run = manifest["config"]["run"]
+    options = dict(run.get("backend_options") or {})
+    if run.get("backend", "auto") in ("numba", "auto"):
+        options.setdefault("precision", "double")
+    return options
+
+
 def _restore(run_dir: Path, manifest: dict) -> tuple[Simulation, ResolvedRun, Progress | None]:
     """The simulation at the newest intact checkpoint (files truncated to it), or at t = 0 if there is none."""
     data = dict(manifest["config"])
@@ -448,11 +461,7 @@ def _restore(run_dir: Path, manifest: dict) -> tuple[Simulation, ResolvedRun, Pr
     if setup.get("path") and not Path(setup["path"]).is_absolute():
         setup["path"] = str((run_dir / setup["path"]).resolve())
     data["setup"] = setup
-    run = dict(data["run"])
-    if run.get("backend", "auto") in ("numba", "auto") and "precision" not in run.get("backend_options", {}):
-        # a manifest from before the options were recorded: float64 was then the default
-        run["backend_options"] = {**run.get("backend_options", {}), "precision": "double"}
-    data["run"] = run
+    data["run"] = dict(data["run"], backend_options=recorded_backend_options(manifest))
     config = config_from_dict(data, str(run_dir / MANIFEST))
     resolved = resolve(config, manifest["setup"]["plane"])
     state, path, problems = latest_checkpoint(run_dir)
