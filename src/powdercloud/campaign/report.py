@@ -366,11 +366,7 @@ def _beyond_figures(cases: dict[tuple, _Case], out: Path) -> dict[str, Path]:
 def _paper_figures(cases: dict[tuple, _Case], out: Path) -> list[Path]:
     drag = [c for k, c in cases.items() if k[2] == "paper"]
     analysis = RunsAnalysis.from_groups([([s.analysis for s in c.summaries], c.summaries[0].trajectory()) for c in drag])
-    files = draw_analysis(analysis, out)
-    for p in files:  # the report shows the PNGs; vector copies are for powdercloud analyze, not the committed report
-        if p.suffix == ".pdf":
-            p.unlink(missing_ok=True)
-    return [p for p in files if p.suffix == ".png"]
+    return draw_analysis(analysis, out, formats=(".png",))  # the committed report shows PNGs only
 
 
 # ----------------------------------------------------------------------------- the documents

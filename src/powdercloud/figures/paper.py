@@ -31,8 +31,10 @@ Functions, by figure:
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -44,6 +46,7 @@ from ..analysis.stats import gaussian_fit, linear_fit
 
 __all__ = [
     "save_figure",
+    "figure_formats",
     "draw_particles",
     "default_behind",
     "fig2_induced_field",
@@ -81,8 +84,22 @@ def _figure(width: float, height: float, **kwargs) -> Figure:
     return fig
 
 
+_FORMATS: ContextVar[tuple[str, ...]] = ContextVar("figure_formats", default=(".png", ".pdf"))
+
+
+@contextmanager
+def figure_formats(*suffixes: str) -> Iterator[None]:
+    """Within the block, figures are saved in these formats only (e.g. ``".png"``; default PNG and PDF)."""
+    token = _FORMATS.set(tuple(suffixes))
+    try:
+        yield
+    finally:
+        _FORMATS.reset(token)
+
+
 def save_figure(fig: Figure, path: str | Path | None, dpi: int = 200) -> list[Path]:
-    """Save ``fig`` as ``path.png`` and ``path.pdf`` (a suffix on ``path`` is replaced); returns the files."""
+    """Save ``fig`` as ``path.png`` and ``path.pdf``, or in the formats of :func:`figure_formats`
+    (a suffix on ``path`` is replaced); returns the files."""
     if path is None:
         return []
     stem = Path(path)
@@ -90,7 +107,7 @@ def save_figure(fig: Figure, path: str | Path | None, dpi: int = 200) -> list[Pa
         stem = stem.with_suffix("")
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
-    for ext in (".png", ".pdf"):
+    for ext in _FORMATS.get():
         target = stem.with_name(stem.name + ext)
         fig.savefig(target, dpi=dpi)
         out.append(target)

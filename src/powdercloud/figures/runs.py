@@ -49,8 +49,8 @@ def _v_f_at(res: dict, t: float) -> float:
     return float(np.asarray(res["front"]["v_f_over_v_s"], dtype=np.float64)[int(np.argmin(np.abs(times - t)))])
 
 
-def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike) -> list[Path]:
-    """Draw every paper figure the analysed runs allow into ``out_dir`` (PNG and PDF); return the files.
+def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: Sequence[str] = (".png", ".pdf")) -> list[Path]:
+    """Draw every paper figure the analysed runs allow into ``out_dir`` (in ``formats``); return the files.
 
     Snapshots show the first replica of the representative group of each set-up (a_p = 5 mm if
     present, else the largest radius); bands and statistics use every group.
@@ -61,8 +61,9 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike) -> list[Pa
     files: list[Path] = []
 
     def save(fig_fn, name, *args, **kwargs):
-        fig_fn(*args, path=out_dir / name, **kwargs)
-        files.extend([out_dir / f"{name}.png", out_dir / f"{name}.pdf"])
+        with F.figure_formats(*formats):
+            fig_fn(*args, path=out_dir / name, **kwargs)
+        files.extend(out_dir / f"{name}{ext}" for ext in formats)
 
     save(F.fig2_induced_field, "fig02_induced_field")
     # Fig. 3: initial states of one replica per set-up
