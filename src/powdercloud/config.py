@@ -46,7 +46,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from . import setups
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, get_integrator
-from .mobility import BACKENDS, KERNELS, backend_class
+from .mobility import BACKENDS, KERNELS, backend_class, resolved_options
 from .params import PhysicalParams, paper_sizes
 from .setups import SETUPS
 
@@ -400,9 +400,7 @@ class ResolvedRun:
         that feels the slope: its direct sum has no options).  The manifest records them, and a run
         continues with them even where a later version changes a default."""
         r = self.config.run
-        if KERNELS[r.kernel].wall:
-            return {}
-        return {**backend_defaults(r.backend), **r.backend_options}
+        return resolved_options(r.backend, r.kernel, r.backend_options)
 
     def summary(self) -> dict[str, Any]:
         """Every resolved parameter, SI and dimensionless, for the manifest."""
@@ -455,11 +453,6 @@ def default_t_end_ms(a_p_mm: float) -> float:
         return paper_sizes(a_p_mm).t_end * 1e3
     except ValueError:
         return DEFAULT_T_END_MS
-
-
-def backend_defaults(backend: str) -> dict[str, Any]:
-    """The default options of mobility back end ``backend`` that a config file can hold (not None)."""
-    return {k: v for k, v in backend_class(backend).option_names().items() if v is not None}
 
 
 def resolve(config: RunConfig, plane: str, labels: Mapping[str, str] | None = None) -> ResolvedRun:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .base import BACKENDS, MobilityOperator, backend_class, make_mobility
+from .base import BACKENDS, MobilityOperator, backend_class, make_mobility, resolved_options
 from .kernels import FREE_SPACE_KERNELS, KERNELS, Kernel, free_space_kernel, get_kernel
 from .reference import mobility_matrix
 
@@ -36,6 +36,7 @@ __all__ = [
     "free_space_kernel",
     "backend_class",
     "make_mobility",
+    "resolved_options",
     "mobility_product",
     "mobility_matrix",
 ]

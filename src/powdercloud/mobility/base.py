@@ -16,14 +16,14 @@ import importlib
 import inspect
 import math
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .kernels import Kernel, get_kernel
 
-__all__ = ["MobilityOperator", "BACKENDS", "backend_class", "make_mobility", "SELF_MOBILITY"]
+__all__ = ["MobilityOperator", "BACKENDS", "backend_class", "make_mobility", "resolved_options", "SELF_MOBILITY"]
 
 SELF_MOBILITY = 1.0 / (6.0 * math.pi)
 """Stokes self-mobility of a sphere of unit radius in unit viscosity, 1 / (6 pi)."""
@@ -144,6 +144,16 @@ def backend_class(name: str) -> type[MobilityOperator]:
         raise ValueError(f"mobility back end {name!r} needs {exc.name or 'a missing package'}: {exc}") from None
 
 
+def resolved_options(backend: str, kernel: "str | Kernel", options: Mapping[str, Any]) -> dict[str, Any]:
+    """The options an operator of ``backend`` and ``kernel`` is made with: the back end's defaults (those
+    not None) updated by ``options``; none for a kernel that feels the slope, whose direct sum takes
+    none of the back end's options (:func:`make_mobility` drops them)."""
+    if get_kernel(kernel).wall:
+        return {}
+    defaults = {k: v for k, v in backend_class(backend).option_names().items() if v is not None}
+    return {**defaults, **options}
+
+
 def make_mobility(
     radii: ArrayLike, dim: int, kernel: "str | Kernel" = "paper", backend: str = "numba", **options: Any
 ) -> MobilityOperator:
@@ -158,8 +168,6 @@ def make_mobility(
             raise ValueError(f"kernel {k.name!r} is available with the direct back end only (numba or auto), not {backend!r}")
         from .wall import WallMobility
 
-        for name in ("precision", "tolerance", "crossover"):  # the auto back end's options mean nothing here
-            options.pop(name, None)
-        return WallMobility(radii, dim, k, **options)
+        return WallMobility(radii, dim, k, **{key: v for key, v in options.items() if key not in backend_class(backend).option_names()})
     options.pop("plane", None)
     return backend_class(backend)(radii, dim, k, **options)
