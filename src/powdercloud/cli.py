@@ -351,8 +351,8 @@ def run(
         _opt(
             "--backend-option",
             metavar="KEY=VALUE",
-            help="An option of the mobility back end, repeatable; e.g. precision=mixed (numba, auto: float32 pair "
-            "geometry and kernel, float64 sums; default double) or tolerance=1e-4 (fmm, auto: requested relative "
+            help="An option of the mobility back end, repeatable; e.g. precision=double (numba, auto: float64 "
+            "throughout; the default is precision=mixed, float32 pair geometry and kernel in float64 sums) or tolerance=1e-4 (fmm, auto: requested relative "
             "precision; default 1e-6) or crossover=150000 (auto: particles from which the FMM is used; default 400000).",
             rich_help_panel=_METHOD,
         ),
@@ -450,7 +450,7 @@ def run(
             "run.backend": backend,
             "run.integrator": integrator,
             "run.integrator_options": _options(integrator_option, "--integrator-option", "delta=0.05"),
-            "run.backend_options": _options(backend_option, "--backend-option", "precision=mixed"),
+            "run.backend_options": _options(backend_option, "--backend-option", "precision=double"),
             "run.force": force or None,
         }
         given = {k: v for k, v in given.items() if v is not None}
