@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -41,7 +42,7 @@ def circle_run(tmp_path_factory) -> Path:
 # ----------------------------------------------------------------------------- help
 
 
-@pytest.mark.parametrize("command", [[], ["run"], ["info"], ["analyze"], ["movie"]])
+@pytest.mark.parametrize("command", [[], ["run"], ["info"], ["analyze"], ["movie"], ["thin"]])
 def test_help_explains_every_option(command):
     result = ok(*command, "--help")
     text = "".join(result.stdout.split())  # help is wrapped, also at hyphens: compare without blanks
@@ -54,6 +55,7 @@ def test_help_explains_every_option(command):
             ("--t-end-ms", "[ms]"),
             ("--dt", "[s]"),
             ("--frame-interval-ms", "t_end / 100"),
+            ("--trajectory-every", "default 1"),
             ("--kernel", "Default paper"),
             ("--integrator", "Default rkc"),
             ("--integrator-option", "delta=0.05"),
@@ -75,6 +77,23 @@ def test_help_explains_every_option(command):
             assert name in text
     elif command == ["info"]:
         assert "DIR" in text
+    elif command == ["thin"]:
+        assert "--every" in text and "andthelast" in text
+
+
+def test_thin_then_info_and_a_run_that_keeps_every_kth_frame(circle_run, tmp_path):
+    out = tmp_path / "thinned"
+    shutil.copytree(circle_run, out)
+    assert "keeps 4 frames (every 4th and the last)" in ok("thin", out, "--every", "4").stdout  # 0, 4, 8, 10
+    assert "11 of 11 written, the trajectory keeps 4 (every 4th)" in ok("info", out).stdout
+    result = invoke("thin", out, "--every", "6")
+    assert result.exit_code == 2 and "multiple of 4 only" in result.stderr
+    direct = tmp_path / "direct"
+    ok("run", "circle", *SMALL, "--trajectory-every", "4", "--out", direct)
+    assert len(rt.read_run(direct).frames) == 4
+    assert "keeps every 4th" in ok("run", "circle", *SMALL, "--trajectory-every", "4", "--dry-run").stdout
+    result = invoke("run", "circle", *SMALL, "--trajectory-every", "0")
+    assert result.exit_code == 2 and "--trajectory-every" in result.stderr
 
 
 def test_dry_run_of_the_bare_command_is_the_papers_circle():

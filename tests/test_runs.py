@@ -4,6 +4,7 @@ same folders as the command line makes."""
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -50,9 +51,9 @@ def cli_reference(tmp_path_factory) -> Path:
     return out
 
 
-def test_python_start_kill_resume_gives_the_command_lines_files(cli_reference, tmp_path):
-    out = tmp_path / "py"
-    proc = subprocess.Popen([sys.executable, "-c", START.format(overrides=OVERRIDES), str(out)], stderr=subprocess.PIPE, text=True)
+def _start_and_kill(out: Path, overrides: dict) -> runs.Run:
+    """Start a run in a subprocess and kill it (SIGKILL) once it has checkpointed five frames."""
+    proc = subprocess.Popen([sys.executable, "-c", START.format(overrides=overrides), str(out)], stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     frames = 0
     while time.monotonic() < deadline and proc.poll() is None:
@@ -68,15 +69,23 @@ def test_python_start_kill_resume_gives_the_command_lines_files(cli_reference, t
     proc.send_signal(signal.SIGKILL)
     proc.communicate()
     assert proc.returncode == -signal.SIGKILL
+    return runs.open_run(out)
 
-    killed = runs.open_run(out)
-    assert killed.state == "interrupted" and killed.status["state"] == "running"  # as the kill left it
-    assert 5 <= killed.checkpoint()[0]["frames"] < killed.frames_expected
 
+def _resume_in_subprocess(out: Path) -> None:
     resumed = subprocess.run(
         [sys.executable, "-c", f"from powdercloud import runs; runs.resume({str(out)!r})"], capture_output=True, text=True, timeout=300
     )
     assert resumed.returncode == 0, resumed.stderr
+
+
+def test_python_start_kill_resume_gives_the_command_lines_files(cli_reference, tmp_path):
+    out = tmp_path / "py"
+    killed = _start_and_kill(out, OVERRIDES)
+    assert killed.state == "interrupted" and killed.status["state"] == "running"  # as the kill left it
+    assert 5 <= killed.checkpoint()[0]["frames"] < killed.frames_expected
+
+    _resume_in_subprocess(out)
     run = runs.open_run(out)
     assert run.state == "finished" and run.status["sessions"] == 2
     assert chunks(out / rf.TRAJECTORY) == chunks(cli_reference / rf.TRAJECTORY)
@@ -105,6 +114,63 @@ def test_open_run_reads_status_parameters_observables_and_trajectory(cli_referen
     traj = run.trajectory()
     assert len(traj.frames) == 101 and traj.positions.shape == (101, 300, 2)
     assert "Run(" in repr(run)
+
+
+def test_thin_keeps_every_kth_frame_bit_for_bit_and_records_the_rule(cli_reference, tmp_path):
+    out = tmp_path / "thin"
+    shutil.copytree(cli_reference, out)
+    reference = chunks(cli_reference / rf.TRAJECTORY)
+    run = runs.thin(out, 10)
+    assert chunks(out / rf.TRAJECTORY) == reference[::10]  # frames 0, 10, ..., 100 (the last)
+    assert run.frames_written == 11 and run.config.run.trajectory_every == 10
+    assert [t["frames_before"] for t in run.manifest["thinned"]] == [101]
+    text = (out / rf.CONFIG).read_text()
+    assert text.startswith("# powdercloud run configuration") and "trajectory_every = 10" in text
+    np.testing.assert_allclose(np.diff(run.trajectory().times), 10 * 0.004e-3, rtol=1e-9)
+    assert len(run.observables()["time_s"]) == 101  # the table keeps every frame
+
+    assert runs.thin(out, 10).frames_written == 11 and len(run.manifest["thinned"]) == 1  # again: nothing changes
+    with pytest.raises(runs.RunFolderError, match="multiple of 10 only"):
+        runs.thin(out, 15)
+    assert chunks(out / rf.TRAJECTORY) == reference[::10]
+    assert runs.thin(out, 30).frames_written == 5  # 0, 30, 60, 90 and the last, 100
+    assert chunks(out / rf.TRAJECTORY) == [reference[i] for i in (0, 30, 60, 90, 100)]
+
+
+def test_thin_refuses_a_folder_in_use_and_bad_counts(cli_reference, tmp_path):
+    out = tmp_path / "busy"
+    shutil.copytree(cli_reference, out)
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(runs.RunFolderError, match="whole number"):
+            runs.thin(out, bad)
+    held = subprocess.Popen(
+        [sys.executable, "-c", f"from powdercloud.runs.files import RunLock; import sys, time; RunLock({str(out)!r}).acquire(); "
+         "print('held', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True,
+    )
+    try:
+        assert held.stdout.readline().strip() == "held"
+        with pytest.raises(runs.RunFolderError, match="in use"):
+            runs.thin(out, 2)
+    finally:
+        held.kill()
+        held.wait()
+    assert chunks(out / rf.TRAJECTORY) == chunks(cli_reference / rf.TRAJECTORY)
+
+
+def test_a_thinned_run_killed_and_resumed_keeps_the_frames_of_one_thinned_afterwards(cli_reference, tmp_path):
+    """A run that keeps every 7th frame (100 is not a multiple: the last is kept too), killed and
+    resumed, has the frames of the uninterrupted run thinned afterwards, bit for bit."""
+    out = tmp_path / "every7"
+    killed = _start_and_kill(out, {**OVERRIDES, "run.trajectory_every": 7})
+    assert killed.frames_written < 16 and killed.config.run.trajectory_every == 7
+    _resume_in_subprocess(out)
+    thinned = tmp_path / "thinned"
+    shutil.copytree(cli_reference, thinned)
+    runs.thin(thinned, 7)
+    assert chunks(out / rf.TRAJECTORY) == chunks(thinned / rf.TRAJECTORY)
+    assert len(chunks(out / rf.TRAJECTORY)) == 16  # 0, 7, ..., 98 and 100
+    assert without_wall(ro.read_observables(out / rf.OBSERVABLES)) == without_wall(ro.read_observables(thinned / rf.OBSERVABLES))
 
 
 def test_plan_writes_nothing_and_explains(tmp_path):

@@ -205,6 +205,7 @@ _CLI_LABELS = {
     "physics.theta_deg": "--theta-deg",
     "run.t_end_ms": "--t-end-ms",
     "run.frame_interval_ms": "--frame-interval-ms",
+    "run.trajectory_every": "--trajectory-every",
     "run.dt_s": "--dt",
     "run.kernel": "--kernel",
     "run.backend": "--backend",
@@ -311,6 +312,15 @@ def run(
             "--frame-interval-ms",
             help=f"Time between saved frames [ms], > 0 and <= t_end. Default t_end / {FRAMES_PER_RUN}.",
             rich_help_panel=_TIME,
+        ),
+    ] = None,
+    trajectory_every: Annotated[
+        Optional[int],
+        _opt(
+            "--trajectory-every",
+            help="Keep every k-th frame, and the last, in trajectory.gsd (large runs); observables.csv and the "
+            "checkpoints have every frame. >= 1, default 1.",
+            rich_help_panel=_OUTPUT,
         ),
     ] = None,
     dt: Annotated[
@@ -445,6 +455,7 @@ def run(
             "physics.theta_deg": theta_deg,
             "run.t_end_ms": t_end_ms,
             "run.frame_interval_ms": frame_interval_ms,
+            "run.trajectory_every": trajectory_every,
             "run.dt_s": dt,
             "run.kernel": kernel,
             "run.backend": backend,
@@ -607,6 +618,7 @@ def _info_text(run_dir: Path) -> str:
         f"progress   t = {t_ms:.4g} / {t_end_ms:g} ms ({100 * t_ms / t_end_ms:.0f}%)"
         + (f", step {int(last('step'))}" if rows else ""),
         f"frames     {rows} of {res['n_frames']} written"
+        + (f", the trajectory keeps {run.frames_written} (every {every}th)" if (every := cfg["run"].get("trajectory_every", 1)) > 1 else "")
         + (f"; checkpoint at frame {ckpt['frames']} (t = {ckpt['time'] * res['time_unit_s'] * 1e3:.4g} ms)" if ckpt else "; no checkpoint"),
         f"wall time  {format_duration(float(wall)) if wall is not None else '-'}",
     ]
@@ -638,6 +650,23 @@ def _info_text(run_dir: Path) -> str:
     for p in problems:
         lines.append(f"warning    {p}")
     return "\n".join(lines)
+
+
+@app.command(epilog="Exit status: 0 done; 2 not a run folder, in use, or the frames asked for are gone.")
+def thin(
+    run_dir: Annotated[Path, typer.Argument(metavar="DIR", help="A run folder, finished or interrupted.", show_default=False)],
+    every: Annotated[int, _opt("--every", help="Keep every k-th frame (frame 0 included) and the last; >= 1.")],
+    quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,
+    debug: Annotated[bool, _opt("--debug", help="Full traceback on errors.")] = False,
+) -> None:
+    """Keep every k-th frame of a run's trajectory, to keep or move a large run (a frame of N = 20 000 is ~1 MB).
+
+    The observables table and the checkpoints keep every frame; the run records the rule
+    (run.trajectory_every) and, resumed, keeps the same frames.
+    """
+    with _session(quiet, debug):
+        run = runs.thin(run_dir, every)
+        typer.echo(f"{run_dir}: the trajectory keeps {run.frames_written} frames (every {every}th and the last)")
 
 
 # ----------------------------------------------------------------------------- analyze and movie

@@ -168,6 +168,12 @@ class RunSettings(_Table):
 
     t_end_ms: float | None = Field(None, gt=0, description="simulated time [ms]; default the paper's for a_p, else 5")
     frame_interval_ms: float | None = Field(None, gt=0, description="time between frames [ms]; default t_end/100")
+    trajectory_every: int | None = Field(
+        None,
+        ge=1,
+        description="keep every k-th frame (and the last) in trajectory.gsd; observables.csv and the checkpoints "
+        "have every frame; default 1",
+    )
     dt_s: float | None = Field(
         None, gt=0, description="time step [s]: euler's step (default its stable step), a bound of rkc's adaptive step (default none)"
     )
@@ -393,6 +399,11 @@ class ResolvedRun:
     def dt_used(self) -> float | None:
         """The fixed step actually taken: frame interval / steps per frame (dimensionless), or None."""
         return None if self.steps_per_frame is None else self.frame_interval / self.steps_per_frame
+
+    @property
+    def trajectory_every(self) -> int:
+        """The trajectory keeps every this-many-th frame, and the last (``run.trajectory_every``, default 1)."""
+        return self.config.run.trajectory_every or 1
 
     @property
     def backend_options(self) -> dict[str, Any]:

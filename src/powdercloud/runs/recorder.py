@@ -1,5 +1,5 @@
-"""The run's writer: every frame to the trajectory and the observables table, checkpoints on a
-wall-clock schedule.  Its measurements are handed to it (:class:`RunRecorder`'s ``front``)."""
+"""The run's writer: every frame to the observables table and, thinned if asked, to the trajectory;
+checkpoints on a wall-clock schedule.  Its measurements are handed to it (:class:`RunRecorder`'s ``front``)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from .checkpoint import write_checkpoint
 from .files import CHECKPOINT, CHECKPOINT_PREV, OBSERVABLES, TRAJECTORY
 from .manifest import now
 from .observables import ObservablesWriter
-from .trajectory import GsdWriter
+from .trajectory import GsdWriter, keeps_frame
 
 __all__ = ["Progress", "RunRecorder"]
 
@@ -37,7 +37,8 @@ class Progress:
 
 
 class RunRecorder:
-    """The run's writer: each frame goes to the GSD file and the table; checkpoints on a wall-clock schedule.
+    """The run's writer: each frame goes to the table, and to the GSD file if it keeps it (every
+    ``trajectory_every``-th and the last); checkpoints on a wall-clock schedule.
 
     Parameters
     ----------
@@ -52,6 +53,11 @@ class RunRecorder:
         ``front(positions) -> x_f``: the front position [a_p] of a frame's positions.
     resume : Progress, optional
         Where a resumed run stands (files already truncated to ``resume.frames``).
+    trajectory_every : int
+        The GSD file keeps frame i when i is a multiple of this or ``last_frame``
+        (:func:`~.trajectory.keeps_frame`).
+    last_frame : int
+        Index of the run's last frame (its number of frame intervals).
     """
 
     def __init__(
@@ -62,12 +68,15 @@ class RunRecorder:
         checkpoint_every: float,
         front: Callable[[np.ndarray], float],
         resume: Progress | None = None,
+        trajectory_every: int = 1,
+        last_frame: int = 0,
     ) -> None:
         self.run_dir = Path(run_dir)
         self.sim = sim
         self.front = front
         self.run_id = run_id
         self.every = float(checkpoint_every)
+        self.trajectory_every, self.last_frame = int(trajectory_every), int(last_frame)
         mode = "r+" if resume is not None else "x"
         self.progress = resume or Progress()
         self._wall0 = time.monotonic() - self.progress.wall_s
@@ -87,7 +96,8 @@ class RunRecorder:
 
     def __call__(self, frame: Frame) -> None:
         params, integrator = self.sim.params, self.sim.integrator
-        self.gsd.append(frame)
+        if keeps_frame(self.progress.frames, self.trajectory_every, self.last_frame):
+            self.gsd.append(frame)
         fx = self.front(frame.positions)
         prev = self.progress
         speed = None

@@ -124,7 +124,7 @@ class Run:
 
     @property
     def frames_written(self) -> int:
-        """Frames in its trajectory file now."""
+        """Frames in its trajectory file now (every ``run.trajectory_every``-th of the run's, and the last)."""
         return gsd_frame_count(self.path / TRAJECTORY)
 
     def checkpoint(self) -> tuple[dict[str, Any] | None, Path | None, list[str]]:

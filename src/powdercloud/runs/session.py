@@ -61,7 +61,7 @@ from .observables import OBSERVABLE_COLUMNS, truncate_observables
 from .progress import RunProgress
 from .recorder import Progress, RunRecorder
 from .run import Run, open_run
-from .trajectory import truncate_gsd
+from .trajectory import kept_frames, truncate_gsd
 
 __all__ = ["RunPlan", "plan", "start", "resume", "default_run_dir", "DEFAULT_CHECKPOINT_EVERY"]
 
@@ -122,6 +122,8 @@ class RunPlan:
         c, p, n = self.config, self.resolved.params, self.configuration.n
         steps = f", dt = {s['dt_s']:.4g} s ({s['n_steps']} steps)" if s["dt_s"] is not None else ""
         bound = f", dt <= {s['dt_requested_s']:.4g} s" if s["dt_s"] is None and s["dt_requested_s"] is not None else ""
+        every = self.resolved.trajectory_every
+        kept = f"; the trajectory keeps every {every}th and the last" if every > 1 else ""
         return "\n".join(
             [
                 f"set-up     {c.setup.name} (plane {self.resolved.plane}), N = {n}, seed {c.setup.seed}, replica {c.setup.replica}",
@@ -129,7 +131,7 @@ class RunPlan:
                 f"time       t_end = {c.run.t_end_ms:g} ms, frames every {c.run.frame_interval_ms:g} ms "
                 f"({s['n_frames']} frames){steps}",
                 f"method     kernel {c.run.kernel}, back end {c.run.backend}, integrator {c.run.integrator}{bound}",
-                f"output     {run_dir}",
+                f"output     {run_dir}{kept}",
             ]
         )
 
@@ -344,7 +346,8 @@ def _prepare_folder(run_dir: Path, overwrite: bool, the_plan: RunPlan) -> RunLoc
             lock.release()
             raise
         log.info("removed the previous run in %s (--overwrite)", run_dir)
-    need = (the_plan.resolved.n_frames + 1) * the_plan.configuration.n * 6 * 8 * 1.1
+    resolved = the_plan.resolved
+    need = kept_frames(resolved.n_frames + 1, resolved.trajectory_every, resolved.n_frames) * the_plan.configuration.n * 6 * 8 * 1.1
     free = shutil.disk_usage(run_dir).free
     if free < need:
         log.warning(
@@ -500,7 +503,7 @@ def _restore(run_dir: Path, manifest: dict) -> tuple[Simulation, ResolvedRun, Pr
     sim = _simulation(configuration, resolved)
     sim.restore(state)
     frames = int(state["frames"])
-    truncate_gsd(run_dir / TRAJECTORY, frames)
+    truncate_gsd(run_dir / TRAJECTORY, kept_frames(frames, resolved.trajectory_every, resolved.n_frames))
     truncate_observables(run_dir / OBSERVABLES, frames)
     at = Progress(
         frames,
@@ -651,7 +654,16 @@ def _execute(
     front = functools.partial(front_position, radii=sim.config.radii, plane=sim.config.plane)
     try:
         with _stop_on_signals() as flag:
-            recorder = RunRecorder(run_dir, sim, manifest["run_id"], checkpoint_every, front, resume=resume_at)
+            recorder = RunRecorder(
+                run_dir,
+                sim,
+                manifest["run_id"],
+                checkpoint_every,
+                front,
+                resume=resume_at,
+                trajectory_every=resolved.trajectory_every,
+                last_frame=resolved.n_frames,
+            )
             log.info("running %s, N = %d, to t = %g ms; writing %s", resolved.config.setup.name, sim.config.n, t_end_ms, run_dir)
             bar.start(sim.time * tu * 1e3, sim.step)
 

@@ -8,6 +8,7 @@ import logging
 import os
 import time
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from .errors import RunFolderError
 from .files import TRAJECTORY, fsync_path, replaced_atomically
 from .manifest import read_manifest
 
-__all__ = ["GSD_LOG", "GsdWriter", "gsd_frame_count", "truncate_gsd", "read_run"]
+__all__ = ["GSD_LOG", "GsdWriter", "keeps_frame", "kept_frames", "gsd_frame_count", "truncate_gsd", "select_gsd_frames", "read_run"]
 
 log = logging.getLogger(__name__)
 
@@ -120,6 +121,22 @@ class GsdWriter:
         return len(self._traj)
 
 
+def keeps_frame(index: int, every: int, last: int) -> bool:
+    """Whether the trajectory keeps a run's frame ``index``: every ``every``-th one (frame 0 included)
+    and the run's last, ``last``, so that a thinned trajectory still starts and ends where the run does."""
+    return index % every == 0 or index == last
+
+
+def kept_frames(frames: int, every: int, last: int) -> int:
+    """How many of a run's first ``frames`` frames (indices 0 .. frames - 1) the trajectory keeps."""
+    if frames <= 0:
+        return 0
+    count = (frames - 1) // every + 1
+    if frames - 1 >= last and last % every:
+        count += 1
+    return count
+
+
 def gsd_frame_count(path: str | os.PathLike) -> int:
     """Number of frames in a GSD file (0 if it does not exist)."""
     import gsd.fl
@@ -144,6 +161,22 @@ def truncate_gsd(path: str | os.PathLike, n_frames: int) -> None:
     RunFolderError
         If the file has fewer frames, or cannot be read.
     """
+    total = gsd_frame_count(path)
+    if total < n_frames:
+        raise RunFolderError(f"trajectory {path} has {total} frames, fewer than the {n_frames} checkpointed")
+    if total > n_frames:
+        select_gsd_frames(path, range(n_frames))
+
+
+def select_gsd_frames(path: str | os.PathLike, frames: Iterable[int]) -> None:
+    """Keep only the listed frames (indices into the file, increasing) of a GSD file, their chunks
+    copied bit for bit; the copy replaces the file atomically.
+
+    Raises
+    ------
+    RunFolderError
+        If the file cannot be read.
+    """
     import gsd.fl
 
     path = Path(path)
@@ -152,16 +185,12 @@ def truncate_gsd(path: str | os.PathLike, n_frames: int) -> None:
     except Exception as exc:
         raise RunFolderError(f"trajectory {path} is unreadable ({exc})") from None
     try:
-        if src.nframes < n_frames:
-            raise RunFolderError(f"trajectory {path} has {src.nframes} frames, fewer than the {n_frames} checkpointed")
-        if src.nframes == n_frames:
-            return
         names = src.find_matching_chunk_names("")
         with replaced_atomically(path) as tmp:
             with gsd.fl.open(
                 str(tmp), "w", application=src.application, schema=src.schema, schema_version=list(src.schema_version)
             ) as dst:
-                for f in range(n_frames):
+                for f in frames:
                     for name in names:
                         if src.chunk_exists(frame=f, name=name):
                             dst.write_chunk(name, src.read_chunk(frame=f, name=name))
