@@ -84,14 +84,14 @@ def test_help_explains_every_option(command):
 def test_thin_then_info_and_a_run_that_keeps_every_kth_frame(circle_run, tmp_path):
     out = tmp_path / "thinned"
     shutil.copytree(circle_run, out)
-    assert "keeps 4 frames (every 4th and the last)" in ok("thin", out, "--every", "4").stdout  # 0, 4, 8, 10
-    assert "11 of 11 written, the trajectory keeps 4 (every 4th)" in ok("info", out).stdout
+    assert "keeps 4 frames (one in 4, and the last)" in ok("thin", out, "--every", "4").stdout  # 0, 4, 8, 10
+    assert "11 of 11 written, the trajectory keeps 4 (one in 4)" in ok("info", out).stdout
     result = invoke("thin", out, "--every", "6")
     assert result.exit_code == 2 and "multiple of 4 only" in result.stderr
     direct = tmp_path / "direct"
     ok("run", "circle", *SMALL, "--trajectory-every", "4", "--out", direct)
     assert len(rt.read_run(direct).frames) == 4
-    assert "keeps every 4th" in ok("run", "circle", *SMALL, "--trajectory-every", "4", "--dry-run").stdout
+    assert "keeps one frame in 4" in ok("run", "circle", *SMALL, "--trajectory-every", "4", "--dry-run").stdout
     result = invoke("run", "circle", *SMALL, "--trajectory-every", "0")
     assert result.exit_code == 2 and "--trajectory-every" in result.stderr
 

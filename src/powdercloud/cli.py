@@ -618,7 +618,7 @@ def _info_text(run_dir: Path) -> str:
         f"progress   t = {t_ms:.4g} / {t_end_ms:g} ms ({100 * t_ms / t_end_ms:.0f}%)"
         + (f", step {int(last('step'))}" if rows else ""),
         f"frames     {rows} of {res['n_frames']} written"
-        + (f", the trajectory keeps {run.frames_written} (every {every}th)" if (every := cfg["run"].get("trajectory_every", 1)) > 1 else "")
+        + (f", the trajectory keeps {run.frames_written} (one in {every})" if (every := cfg["run"].get("trajectory_every", 1)) > 1 else "")
         + (f"; checkpoint at frame {ckpt['frames']} (t = {ckpt['time'] * res['time_unit_s'] * 1e3:.4g} ms)" if ckpt else "; no checkpoint"),
         f"wall time  {format_duration(float(wall)) if wall is not None else '-'}",
     ]
@@ -666,7 +666,7 @@ def thin(
     """
     with _session(quiet, debug):
         run = runs.thin(run_dir, every)
-        typer.echo(f"{run_dir}: the trajectory keeps {run.frames_written} frames (every {every}th and the last)")
+        typer.echo(f"{run_dir}: the trajectory keeps {run.frames_written} frames (one in {every}, and the last)")
 
 
 # ----------------------------------------------------------------------------- analyze and movie

@@ -402,7 +402,7 @@ class ResolvedRun:
 
     @property
     def trajectory_every(self) -> int:
-        """The trajectory keeps every this-many-th frame, and the last (``run.trajectory_every``, default 1)."""
+        """The trajectory keeps one frame in this many, and the last (``run.trajectory_every``, default 1)."""
         return self.config.run.trajectory_every or 1
 
     @property

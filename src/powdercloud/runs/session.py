@@ -123,7 +123,7 @@ class RunPlan:
         steps = f", dt = {s['dt_s']:.4g} s ({s['n_steps']} steps)" if s["dt_s"] is not None else ""
         bound = f", dt <= {s['dt_requested_s']:.4g} s" if s["dt_s"] is None and s["dt_requested_s"] is not None else ""
         every = self.resolved.trajectory_every
-        kept = f"; the trajectory keeps every {every}th and the last" if every > 1 else ""
+        kept = f"; the trajectory keeps one frame in {every}, and the last" if every > 1 else ""
         return "\n".join(
             [
                 f"set-up     {c.setup.name} (plane {self.resolved.plane}), N = {n}, seed {c.setup.seed}, replica {c.setup.replica}",

@@ -80,7 +80,7 @@ def thin(run_dir: str | os.PathLike, every: int) -> Run:
     present = int(manifest["config"]["run"].get("trajectory_every") or 1)
     if every % present:
         raise RunFolderError(
-            f"the trajectory of {run_dir} keeps every {present}th frame already; it can be thinned to a multiple of "
+            f"the trajectory of {run_dir} keeps one frame in {present} already; it can be thinned to a multiple of "
             f"{present} only (the frames in between are gone)"
         )
     path = run_dir / TRAJECTORY
@@ -104,7 +104,7 @@ def thin(run_dir: str | os.PathLike, every: int) -> Run:
             write_manifest(run_dir, manifest)
             if (run_dir / CONFIG).exists():
                 _set_config_file(run_dir / CONFIG, every)
-        log.info("%s: the trajectory keeps %d of its %d frames (every %dth and the last)", run_dir, len(keep), len(indices), every)
+        log.info("%s: the trajectory keeps %d of its %d frames (one in %d, and the last)", run_dir, len(keep), len(indices), every)
     finally:
         lock.release()
     return open_run(run_dir)
