@@ -192,7 +192,9 @@ def large_study(folder: Path, out: Path) -> dict:
     return row
 
 
-STUDIES = ("wall", "clouds3d", "large")
+ENSEMBLE_STUDIES = {"wall": wall_study, "clouds3d": cloud_study}
+"""The studies of an ensemble (examples/<name>.toml), each analysing the ensemble's folder."""
+STUDIES = (*ENSEMBLE_STUDIES, "large")
 
 
 def main() -> None:
@@ -204,7 +206,7 @@ def main() -> None:
                     help="which studies to run and draw (default wall clouds3d; large takes about 6 h)")
     ap.add_argument("--workers", type=int, default=None, help="worker processes of the local Dask cluster")
     args = ap.parse_args()
-    specs = {name: load_spec(ROOT / "examples" / f"{name}.toml") for name in ("wall", "clouds3d") if name in args.studies}
+    specs = {name: load_spec(ROOT / "examples" / f"{name}.toml") for name in ENSEMBLE_STUDIES if name in args.studies}
     if not args.draw_only:
         for name, spec in specs.items():
             status = run_ensemble(spec, args.runs / spec.name, workers=args.workers, progress=True)
@@ -214,7 +216,7 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "numbers.json"
     numbers = json.loads(path.read_text()) if path.exists() else {}
-    found = {name: (wall_study if name == "wall" else cloud_study)(args.runs / spec.name, args.out) for name, spec in specs.items()}
+    found = {name: ENSEMBLE_STUDIES[name](args.runs / spec.name, args.out) for name, spec in specs.items()}
     if "large" in args.studies:
         found["large"] = large_study(LARGE, args.out)
     for name, result in found.items():
