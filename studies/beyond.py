@@ -11,7 +11,7 @@ Two ensembles, run on Dask like any other (finished members are skipped, interru
   each kernel from the same packing;
 * ``examples/clouds3d.toml``: the 3D cap, box and prism at a_p = 5 mm, N = 2000, to t = 5 ms;
 
-and one large run, ``large``: the cap of N = 20 000 to t = 5 ms, about 6 h of two cores.  Its folder,
+and one large run, ``large``: the cap of N = 20 000 to t = 5 ms, 8–10 h of two cores over several sessions.  Its folder,
 ``docs/beyond/cap20000``, is committed: its trajectory keeps the frames at 0, 1.25, 2.5, 3.75 and 5
 ms (``run.trajectory_every = 25``), its table every frame, and its checkpoint lets a new machine
 continue it where the last one stopped.
@@ -150,11 +150,15 @@ def cloud_study(root: Path, out: Path) -> dict:
 
 def run_large(folder: Path) -> None:
     """Start the large run, or continue it from its newest checkpoint (after an interruption, or on a
-    new machine from the committed folder)."""
-    if (folder / MANIFEST).exists():
-        runs.resume(folder, progress=True)
-    else:
-        runs.start(LARGE_SETUP, folder, overrides=LARGE_OVERRIDES, progress=True)
+    new machine from the committed folder).  Stopping it (Ctrl-C: it checkpoints at the next frame)
+    is not an error: the study goes on to draw what it has."""
+    try:
+        if (folder / MANIFEST).exists():
+            runs.resume(folder, progress=True)
+        else:
+            runs.start(LARGE_SETUP, folder, overrides=LARGE_OVERRIDES, progress=True)
+    except runs.RunInterrupted as exc:
+        print(f"{exc}; drawing it as far as it has run")
 
 
 def large_study(folder: Path, out: Path) -> dict:
@@ -203,7 +207,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "beyond", help="where numbers.json and the figures go")
     ap.add_argument("--draw-only", action="store_true", help="run nothing; analyse the runs there are")
     ap.add_argument("--studies", nargs="+", choices=STUDIES, default=["wall", "clouds3d"],
-                    help="which studies to run and draw (default wall clouds3d; large takes about 6 h)")
+                    help="which studies to run and draw (default wall clouds3d; large takes 8-10 h and continues from its folder)")
     ap.add_argument("--workers", type=int, default=None, help="worker processes of the local Dask cluster")
     args = ap.parse_args()
     specs = {name: load_spec(ROOT / "examples" / f"{name}.toml") for name in ENSEMBLE_STUDIES if name in args.studies}
