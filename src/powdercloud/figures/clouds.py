@@ -37,9 +37,14 @@ def draw_cloud(ax, positions: ArrayLike, radii: ArrayLike, *, heads: ArrayLike |
     ax.view_init(elev=25, azim=-60)
 
 
+TOP_VIEW_BEHIND = 80.0
+"""How far behind the front the top view of a cloud snapshot reaches [a_p], at least."""
+
+
 def fig_cloud_snapshots(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None):
     """3D snapshots of a cloud (each a dict of ``positions`` (N, 3), ``radii``, ``time`` [s] and an
-    optional ``head`` mask), side by side, and under each the front seen from above."""
+    optional ``head`` mask), side by side, and under each the front seen from above: its last
+    ``TOP_VIEW_BEHIND`` a_p, or the whole head where the head is longer."""
     m = len(snapshots)
     fig = _figure(3.4 * m, 5.6)
     grid = fig.add_gridspec(2, m, height_ratios=[1.6, 1.0])
@@ -50,8 +55,10 @@ def fig_cloud_snapshots(snapshots: Sequence[dict], path: str | Path | None = Non
         ax.set_title(_time_label(float(s["time"])), fontsize=9)
         top = fig.add_subplot(grid[1, k])
         p = np.asarray(s["positions"], float)
-        colours = np.where(np.asarray(s["head"], bool), HEAD_COLOUR, PLAIN_COLOUR) if s.get("head") is not None else PLAIN_COLOUR
-        keep = p[:, 0] >= p[:, 0].max() - 80.0
+        head = np.asarray(s["head"], bool) if s.get("head") is not None else None
+        colours = np.where(head, HEAD_COLOUR, PLAIN_COLOUR) if head is not None else PLAIN_COLOUR
+        behind = TOP_VIEW_BEHIND if head is None or not head.any() else max(TOP_VIEW_BEHIND, p[:, 0].max() - p[head, 0].min() + 5.0)
+        keep = p[:, 0] >= p[:, 0].max() - behind
         top.scatter(p[keep, 1] * scale, p[keep, 0] * scale, s=2.0, c=colours if np.isscalar(colours) else colours[keep], linewidths=0)
         top.invert_yaxis()
         top.set_aspect("equal")
