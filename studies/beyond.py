@@ -11,10 +11,10 @@ Two ensembles, run on Dask like any other (finished members are skipped, interru
   each kernel from the same packing;
 * ``examples/clouds3d.toml``: the 3D cap, box and prism at a_p = 5 mm, N = 2000, to t = 5 ms;
 
-and one large run, ``large``: the cap of N = 20 000 to t = 5 ms, 8–10 h of two cores over several sessions.  Its folder,
+and one large run, ``large``: the cap of N = 20 000 to t = 5 ms, 8 h 52 min of two cores, run in four sessions.  Its folder,
 ``docs/beyond/cap20000``, is committed: its trajectory keeps the frames at 0, 1.25, 2.5, 3.75 and 5
-ms (``run.trajectory_every = 25``), its table every frame, and its checkpoint lets a new machine
-continue it where the last one stopped.
+ms (``run.trajectory_every = 25``), its table every frame, and its checkpoint, from which each session
+continued it on a new machine; it is finished, so running ``large`` again only draws it.
 
 Writes ``docs/beyond/numbers.json`` (every number docs/beyond.md quotes; a study with no runs here
 keeps its numbers) and its figures there: the front speed and the late snapshots of each set-up by
@@ -207,7 +207,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "beyond", help="where numbers.json and the figures go")
     ap.add_argument("--draw-only", action="store_true", help="run nothing; analyse the runs there are")
     ap.add_argument("--studies", nargs="+", choices=STUDIES, default=["wall", "clouds3d"],
-                    help="which studies to run and draw (default wall clouds3d; large takes 8-10 h and continues from its folder)")
+                    help="which studies to run and draw (default wall clouds3d; large took 8 h 52 min; it continues from its folder, or only draws it when finished)")
     ap.add_argument("--workers", type=int, default=None, help="worker processes of the local Dask cluster")
     args = ap.parse_args()
     specs = {name: load_spec(ROOT / "examples" / f"{name}.toml") for name in ENSEMBLE_STUDIES if name in args.studies}
