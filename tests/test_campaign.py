@@ -39,7 +39,7 @@ def test_summary_keeps_what_any_reading_needs(tmp_path):
     assert s.key == "case/r03" and path.endswith(".npz")
     full = analyze_trajectory(traj)
     assert s.analysis["front"]["v_f_over_v_s"] == pytest.approx(list(full["front"]["v_f_over_v_s"]), nan_ok=True)
-    assert list(s.frames) == sorted({0, 20, 40, 49, *range(5, 101, 5)})  # t = 0, the samples, the snapshots
+    assert list(s.frames) == sorted({0, 1, 2, 3, 4, 20, 40, 49, *range(5, 101, 5)})  # t = 0, the early frames, the samples, the snapshots
     scale = max(np.abs(f.velocities).max() for f in traj.frames)
     for i, k in enumerate(s.frames):
         assert np.abs(s.positions[i] - traj.frames[k].positions).max() <= 0.5 * POSITION_QUANTUM * (1 + 1e-9)
@@ -52,7 +52,7 @@ def test_summary_keeps_what_any_reading_needs(tmp_path):
     assert len(s.extras["w_h"]) == 20 and len(s.extras["psi6_head"]) == 20 and s.extras["gyration"]["start"] > 0
     assert len(s.trajectory().frames) == len(s.frames) and s.frame(49) == list(s.frames).index(49)
     with pytest.raises(KeyError, match="keeps frames"):
-        s.frame(1)
+        s.frame(6)
 
 
 def test_a_summary_of_another_format_is_refused(tmp_path):

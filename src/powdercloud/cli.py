@@ -576,11 +576,23 @@ def ensemble(
 @app.command(epilog="Exit status: 0 the report was written; 1 a run failed (reported; the report covers the others); 2 a usage "
              "error; 130 interrupted (run the same command again to continue).")
 def reproduce(
-    replicas: Annotated[int, _opt("--replicas", help="Replicas per case, >= 1. Default 20 (the paper's).", min=1)] = 20,
+    replicas: Annotated[int, _opt("--replicas", help="Discovery replicas per case, >= 1. Default 20 (the paper's).", min=1)] = 20,
+    confirmation: Annotated[
+        int, _opt("--confirmation", help="Confirmation replicas per paper case after the discovery ones (seeds disjoint from "
+                  "theirs), >= 0. Default 20.", min=0)
+    ] = 20,
     sizes: Annotated[Optional[list[float]], _opt("--sizes", help="Particle radii a_p [mm], repeatable. Default 1, 2.5 and 5 (the paper's).")] = None,
     setups: Annotated[Optional[list[str]], _opt("--setups", help="Set-ups, repeatable: circle, rectangle, triangle. Default all three.")] = None,
     no_controls: Annotated[bool, _opt("--no-controls", help="Leave out the no-drag controls (kernel none, a_p = 5 mm).")] = False,
     no_euler: Annotated[bool, _opt("--no-euler", help="Leave out the explicit-Euler comparison (rectangle and triangle, a_p = 5 mm).")] = False,
+    no_diagnostics: Annotated[
+        bool, _opt("--no-diagnostics", help="Leave out the step's convergence runs (half the displacement bound, 5 mm) and the "
+                   "set-up readings (the rectangle's full width, the triangle's base).")
+    ] = False,
+    cases: Annotated[
+        Optional[list[str]], _opt("--cases", metavar="PATTERN", help="Run only the cases matching this pattern (fnmatch, e.g. "
+                                  "'triangle-*'), repeatable; the report still reads every summary. Default every case.")
+    ] = None,
     runs_dir: Annotated[Path, _opt("--runs-dir", help="Where the runs go (not committed). Default runs/campaign.")] = Path("runs/campaign"),
     summaries: Annotated[
         Path, _opt("--summaries", help="Where each finished run's summary goes, and is found again. Default docs/campaign.")
@@ -618,7 +630,8 @@ def reproduce(
         if bad:
             raise CliError(f"--setups {bad[0]!r}: choose among {', '.join(facts.SETUPS)}")
         result = run_campaign(
-            replicas=replicas, sizes=sizes or list(facts.RADII_MM), setups=chosen, controls=not no_controls, euler=not no_euler, runs_dir=runs_dir,
+            replicas=replicas, confirmation=confirmation, sizes=sizes or list(facts.RADII_MM), setups=chosen, controls=not no_controls,
+            euler=not no_euler, diagnostics=not no_diagnostics, cases=cases or (), runs_dir=runs_dir,
             summaries_dir=summaries, report_dir=report_dir, run=not report_only, scheduler=scheduler, workers=workers,
             threads_per_run=threads_per_run, progress=not quiet, console=console, readings=_readings(reading),
         )

@@ -3,17 +3,28 @@ number of the paper (``powdercloud reproduce``).
 
 The campaign is an ensemble (:mod:`powdercloud.ensemble`) of the three set-ups × three particle
 sizes × K replicas (the paper's K = 20, N = 2000, its end times 20, 10, 5 ms;
-:mod:`powdercloud.facts`), plus the no-drag controls (kernel ``none``) of the three set-ups at a_p =
-5 mm, and explicit Euler at its stable step for the rectangle and the triangle at 5 mm (does the
-default integrator shape the head?), 5 replicas each, which start from the packings of their drag
-runs with the default integrator. Each finished run leaves a summary
-(:mod:`.summary`) in a folder meant to be committed; a campaign continued on a new machine skips
-every member that has one, so the hours already spent survive without the trajectories.
-:mod:`.report` turns the summaries into ``report.md`` and a self-contained ``report.html``.
+:mod:`powdercloud.facts`) and, on top, the same nine cases again with C confirmation replicas
+(replicas K to K + C − 1, so their seeds are disjoint from the first K: the held-out set that tests
+the rules frozen after the first K were seen; :mod:`.freeze`).  Besides the paper's cases it runs
+
+* the no-drag controls (kernel ``none``) of the three set-ups at a_p = 5 mm and explicit Euler at its
+  stable step for the rectangle and the triangle at 5 mm, :data:`CHECK_REPLICAS` replicas each, from
+  the packings of their drag runs;
+* the step's convergence: the rectangle and the triangle at 5 mm with half the default displacement
+  bound of the integrator, :data:`CONVERGENCE_REPLICAS` replicas from the packings of the first ones
+  (can the step change a verdict?);
+* the set-up readings: the rectangle with W its full width and the triangle with D its base, at each
+  size, :data:`SETUP_READING_REPLICAS` replicas each (their own packings).
+
+Each finished run leaves a summary (:mod:`.summary`) in a folder meant to be committed; a campaign
+continued on a new machine skips every member that has one, so the hours already spent survive
+without the trajectories.  :mod:`.report` turns the summaries into ``report.md`` and a
+self-contained ``report.html``.
 """
 
 from __future__ import annotations
 
+import fnmatch
 import functools
 import logging
 import os
@@ -23,11 +34,12 @@ from typing import Any, Sequence
 
 from .. import facts
 from ..analysis.readings import DEFAULT, Readings
+from ..integrators.rkc import DEFAULT_DELTA
 from ..ensemble import EnsembleSpec, run_ensemble
 from ..progress import track
 from .summary import load_summary, summary_path, write_summary
 
-__all__ = ["MASTER_SEED", "paper_campaign", "reproduce", "CampaignResult"]
+__all__ = ["MASTER_SEED", "CONFIRMATION_REPLICAS", "paper_campaign", "reproduce", "CampaignResult"]
 
 log = logging.getLogger("powdercloud")
 
@@ -40,6 +52,18 @@ CHECK_REPLICAS = 5
 packings)."""
 EULER_SETUPS = ("rectangle", "triangle")
 """The set-ups run again with explicit Euler."""
+CONFIRMATION_REPLICAS = facts.REPLICAS
+"""Confirmation replicas of each of the paper's cases (replicas K .. K + C - 1 after the K discovery
+replicas: seeds disjoint from theirs)."""
+CONVERGENCE_REPLICAS = 10
+"""Replicas of the rectangle and the triangle at 5 mm run again with half the default displacement
+bound (replicas 0-9 of the drag runs' packings)."""
+CONVERGENCE_OPTIONS = {"delta": DEFAULT_DELTA / 2}
+"""The integrator options of the convergence runs: half the default largest relative displacement per step."""
+SETUP_READINGS = ({"setup.name": ["rectangle"], "setup.reading": ["full"]}, {"setup.name": ["triangle"], "setup.aspect": ["base"]})
+"""The other readings of the set-ups' sizes (W the rectangle's full width, D the triangle's base), run at every size."""
+SETUP_READING_REPLICAS = 2
+"""Replicas of each set-up reading at each size."""
 
 
 def paper_campaign(
@@ -50,25 +74,42 @@ def paper_campaign(
     master_seed: int = MASTER_SEED,
     base: dict[str, Any] | None = None,
     euler: bool = True,
+    confirmation: int = 0,
+    diagnostics: bool = False,
 ) -> EnsembleSpec:
-    """The paper's campaign as an ensemble: setups × sizes × replicas, plus the no-drag controls and
-    the explicit-Euler comparison (:data:`CHECK_REPLICAS` replicas each, at most ``replicas``).
+    """The paper's campaign as an ensemble: setups × sizes × (replicas + confirmation), plus the
+    no-drag controls and the explicit-Euler comparison (:data:`CHECK_REPLICAS` replicas each, at most
+    ``replicas``) and, with ``diagnostics``, the convergence runs and the set-up readings (module
+    docstring).
 
     Every run uses the paper's N = 2000, its end time for the size, 100 frames, the paper kernel and
     the default integrator; ``base`` (run configuration tables) changes that for every run (e.g. a
     small N and a short end time for a quick check; the name then says so).  A campaign with fewer
     replicas is the first replicas of a larger one (replica k's seed does not depend on the number
-    of replicas).
+    of replicas), so the confirmation replicas ``replicas .. replicas + confirmation - 1`` never share
+    a seed with the first ``replicas``.
     """
-    sweeps: list[dict[str, Any]] = [{"setup.name": list(setups), "physics.a_p_mm": [float(s) for s in sizes]}]
+    if replicas < 1 or confirmation < 0:
+        raise ValueError(f"replicas = {replicas}, confirmation = {confirmation}: give replicas >= 1 and confirmation >= 0")
+    paper: dict[str, Any] = {"setup.name": list(setups), "physics.a_p_mm": [float(s) for s in sizes]}
+    sweeps: list[dict[str, Any]] = [paper]
     checks = min(CHECK_REPLICAS, replicas)
     if controls:
         sweeps.append({"setup.name": list(setups), "physics.a_p_mm": [CONTROL_SIZE_MM], "run.kernel": ["none"], "replicas": checks})
     euler_setups = [s for s in EULER_SETUPS if s in setups]
     if euler and euler_setups:
         sweeps.append({"setup.name": euler_setups, "physics.a_p_mm": [CONTROL_SIZE_MM], "run.integrator": ["euler"], "replicas": checks})
-    tag = (f"r{replicas}-" + "-".join(f"{float(s):g}" for s in sizes) + "mm-" + "-".join(setups) + ("" if controls else "-nocontrols")
-           + ("" if euler else "-noeuler"))
+    if diagnostics:
+        if euler_setups:
+            sweeps.append({"setup.name": euler_setups, "physics.a_p_mm": [CONTROL_SIZE_MM], "run.integrator_options": [dict(CONVERGENCE_OPTIONS)],
+                           "replicas": min(CONVERGENCE_REPLICAS, replicas)})
+        for reading in SETUP_READINGS:
+            if reading["setup.name"][0] in setups:
+                sweeps.append({**reading, "physics.a_p_mm": paper["physics.a_p_mm"], "replicas": min(SETUP_READING_REPLICAS, replicas)})
+    if confirmation:
+        sweeps[0] = {**paper, "replicas": replicas + confirmation}
+    tag = (f"r{replicas}" + (f"c{confirmation}" if confirmation else "") + "-" + "-".join(f"{float(s):g}" for s in sizes) + "mm-"
+           + "-".join(setups) + ("" if controls else "-nocontrols") + ("" if euler else "-noeuler") + ("-diagnostics" if diagnostics else ""))
     tables: dict[str, Any] = {"setup": {"n": facts.N}}
     for table, fields in (base or {}).items():
         tables.setdefault(table, {}).update(fields)
@@ -90,11 +131,14 @@ class CampaignResult:
 def reproduce(
     *,
     replicas: int = facts.REPLICAS,
+    confirmation: int = CONFIRMATION_REPLICAS,
     sizes: Sequence[float] = facts.RADII_MM,
     setups: Sequence[str] = facts.SETUPS,
     controls: bool = True,
     euler: bool = True,
+    diagnostics: bool = True,
     base: dict[str, Any] | None = None,
+    cases: Sequence[str] = (),
     runs_dir: str | os.PathLike = "runs/campaign",
     summaries_dir: str | os.PathLike = "docs/campaign",
     report_dir: str | os.PathLike = "docs",
@@ -110,8 +154,12 @@ def reproduce(
 
     Parameters
     ----------
-    replicas, sizes, setups, controls, euler, base
-        The campaign (:func:`paper_campaign`).
+    replicas, confirmation, sizes, setups, controls, euler, diagnostics, base
+        The campaign (:func:`paper_campaign`): ``replicas`` discovery replicas per case and
+        ``confirmation`` more, held out (default 20 and 20).
+    cases : sequence of str
+        Run only the members of the cases matching one of these patterns (``fnmatch``, e.g.
+        ``"*-integrator_options-*"``); default every case.  The report still reads every summary.
     runs_dir : path
         Where the ensemble's run folders go (``<runs_dir>/<ensemble name>``; not committed).
     summaries_dir : path
@@ -128,11 +176,12 @@ def reproduce(
     """
     from .report import write_report
 
-    spec = paper_campaign(replicas, sizes, setups, controls, base=base, euler=euler)
+    spec = paper_campaign(replicas, sizes, setups, controls, base=base, euler=euler, confirmation=confirmation, diagnostics=diagnostics)
     members = spec.members()
     have = {m.key for m in members if summary_path(summaries_dir, m.key).exists()}
+    wanted = [m for m in members if not cases or any(fnmatch.fnmatchcase(m.case, pattern) for pattern in cases)]
     # replica-major: a campaign stopped early leaves every case with about as many replicas as the others
-    todo = [m.key for m in sorted(members, key=lambda m: m.replica) if m.key not in have]
+    todo = [m.key for m in sorted(wanted, key=lambda m: m.replica) if m.key not in have]
     failed: tuple[str, ...] = ()
     log.info("campaign %s: %d runs, %d summarised, %d to run", spec.name, len(members), len(have), len(todo))
     if run and todo:
@@ -142,6 +191,5 @@ def reproduce(
         failed = tuple(s.member.key for s in status.members if s.state == "failed")
     done = [m for m in members if summary_path(summaries_dir, m.key).exists()]
     loaded = [load_summary(summary_path(summaries_dir, m.key)) for m in track(done, "reading summaries", enabled=progress)]
-    report = write_report(loaded, report_dir, spec=spec,
-                          readings=readings) if done else None
+    report = write_report(loaded, report_dir, spec=spec, discovery=replicas, readings=readings) if done else None
     return CampaignResult(spec, len(have), len(done) - len(have), failed, report)

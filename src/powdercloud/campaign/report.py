@@ -212,7 +212,8 @@ def _notes(path: Path) -> dict[str, str]:
 
 
 def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike, *, spec=None, notes: str | os.PathLike | None = None,
-                 readings: Readings = DEFAULT, title: str = "Reproducing Niiya, Awazu & Nishimori (2020)") -> dict:
+                 discovery: int = facts.REPLICAS, readings: Readings = DEFAULT,
+                 title: str = "Reproducing Niiya, Awazu & Nishimori (2020)") -> dict:
     """Write ``report.md``, ``report.html``, ``report.json`` and ``report_figures/`` into ``report_dir``.
 
     Parameters
@@ -225,6 +226,8 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
     notes : path, optional
         A TOML file of ``[notes]`` explaining differences by row key (default
         ``report_dir/campaign/notes.toml``).
+    discovery : int
+        Replicas 0 .. discovery - 1 of a case are its discovery set, the later ones its confirmation set.
     readings : Readings
         The readings of the verdict column (the others are reported beside it).
 

@@ -10,7 +10,8 @@ One ``.npz`` per run, ``<summaries>/<case>/r<k>.npz``, holding
   far-field evaluations, steps), and ``flow_front_x``: the x of the whole flow's forefront at every
   frame [a_p] (the table's front is the paper's, the first layer's in the cross-section, so this
   keeps the other reading of the front speed);
-* the frames any reading needs (:func:`kept_frames`): t = 0, the paper's 20 sample times
+* the frames any reading needs (:func:`kept_frames`): t = 0, every frame up to 0.05 t_end (summaries
+  written before 2026-12-23 lack those but the last, the first sample), the paper's 20 sample times
   (:data:`powdercloud.facts.SAMPLES`) with the last frame, and the instants the snapshot figures
   draw; for each, ``times_s``, ``steps``, the positions and the velocities, and once the ``radii``.
 
@@ -43,12 +44,14 @@ from ..simulation import Frame, Trajectory
 from ..state import Configuration
 from .measures import measure_extras
 
-__all__ = ["SNAPSHOT_FRACTIONS", "SUMMARY_FORMAT", "POSITION_QUANTUM", "RunSummary", "kept_frames", "write_summary", "load_summary",
+__all__ = ["SNAPSHOT_FRACTIONS", "EARLY_FRACTION", "SUMMARY_FORMAT", "POSITION_QUANTUM", "RunSummary", "kept_frames", "write_summary", "load_summary",
            "summary_path"]
 
 SNAPSHOT_FRACTIONS = (0.2, 0.4, 0.49)
 """Fractions of t_end the snapshot and velocity figures draw besides t = 0 and the sample times (Figs. 4,
 5b, 6, 7, 8, 10: 1 ms, 2 ms and 2.45 ms of a 5 ms run)."""
+EARLY_FRACTION = 0.05
+"""Every frame up to this fraction of t_end is kept (the first sample's time: 5 frames of the campaign's 100)."""
 SUMMARY_FORMAT = ("powdercloud-summary", 2)
 """The summary format written and read (format 1 kept frames for replica 0 only)."""
 POSITION_QUANTUM = 2.0**-10
@@ -61,10 +64,13 @@ def summary_path(root: str | os.PathLike, key: str) -> Path:
 
 
 def kept_frames(times: np.ndarray, samples: Sequence[int]) -> np.ndarray:
-    """The frames a summary keeps: 0, the analysis ``samples`` (frame indices) and the last, and those
-    nearest to :data:`SNAPSHOT_FRACTIONS` of the run, in order."""
-    snaps = replicas.nearest_frames(times, [f * float(times[-1]) for f in SNAPSHOT_FRACTIONS])
-    return np.unique(np.array([0, len(times) - 1, *samples, *snaps], dtype=np.int64))
+    """The frames a summary keeps: 0, every frame in (0, :data:`EARLY_FRACTION` t_end] (the early rise
+    and the early course of φ_f, before the first sample), the analysis ``samples`` (frame indices) and
+    the last, and those nearest to :data:`SNAPSHOT_FRACTIONS` of the run, in order."""
+    t = np.asarray(times, dtype=np.float64)
+    snaps = replicas.nearest_frames(t, [f * float(t[-1]) for f in SNAPSHOT_FRACTIONS])
+    early = np.flatnonzero((t > 0) & (t <= EARLY_FRACTION * float(t[-1]) * (1 + 1e-9)))
+    return np.unique(np.array([0, len(t) - 1, *early, *samples, *snaps], dtype=np.int64))
 
 
 @dataclass(frozen=True)

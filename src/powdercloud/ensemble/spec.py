@@ -119,6 +119,8 @@ def _token(key: str, value: Any) -> str:
         return str(value)
     if key == "physics.a_p_mm":
         return f"{float(value):g}mm"
+    if isinstance(value, Mapping):  # run.integrator_options = {delta = 0.01} -> integrator_options-delta-0.01
+        value = "-".join(f"{k}-{v}" for k, v in sorted(value.items()))
     text = f"{key.split('.', 1)[1]}-{value}".replace("/", "_").replace(" ", "")
     return text
 
