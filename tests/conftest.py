@@ -1,6 +1,10 @@
-"""Shared configuration of the physics tests: the hypothesis profile and a one-thread fixture."""
+"""Shared configuration of the physics tests: the hypothesis profile, a one-thread fixture, and a
+measurement cache of the session's own (never the user's)."""
 
 from __future__ import annotations
+
+import os
+import tempfile
 
 import numba
 import pytest
@@ -16,6 +20,9 @@ settings.register_profile(
     derandomize=True,
 )
 settings.load_profile("powdercloud")
+
+# the campaign's report caches its measurements (powdercloud.campaign.cache); the tests keep theirs apart
+os.environ["POWDERCLOUD_CACHE"] = tempfile.mkdtemp(prefix="powdercloud-test-cache-")
 
 
 @pytest.fixture

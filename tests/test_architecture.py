@@ -15,7 +15,7 @@ import powdercloud
 ROOT = Path(powdercloud.__file__).parent
 
 ENGINE = {"facts", "progress", "state", "params", "setups", "forces", "external", "neighbors", "mobility", "method", "model", "integrators",
-          "simulation", "config", "front", "batched"}
+          "simulation", "config", "front", "batched", "regime"}
 LAYER = {**{m: 0 for m in ENGINE}, "runs": 1, "ensemble": 1.5, "analysis": 2, "figures": 3, "campaign": 3.5, "validation": 3.5, "cli": 4, "__main__": 5}
 
 
@@ -208,7 +208,7 @@ def test_figures_share_their_kit_by_public_names(path):
     modules = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").startswith("powdercloud")):
-            private = [a.name for a in node.names if a.name.startswith("_") and a.name != "__all__"]
+            private = [a.name for a in node.names if a.name.startswith("_") and not (a.name.startswith("__") and a.name.endswith("__"))]
             assert not private, f"{path.relative_to(ROOT)} imports private {private} from {node.module}"
             modules.update(a.asname or a.name for a in node.names)
     private_use = sorted({f"{n.value.id}.{n.attr}" for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)

@@ -20,10 +20,11 @@ SMALL = {"setup": {"n": 150}, "run": {"t_end_ms": 0.3, "frame_interval_ms": 0.00
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
-    """Two sizes x three set-ups x 2 replicas, plus the no-drag controls and explicit Euler, N = 150, 0.3 ms."""
+    """Two sizes x three set-ups x (2 discovery + 1 confirmation replicas), plus the no-drag controls and explicit
+    Euler, N = 150, 0.3 ms."""
     root = tmp_path_factory.mktemp("campaign")
-    result = reproduce(replicas=2, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs", summaries_dir=root / "summaries",
-                       report_dir=root / "docs", workers=2)
+    result = reproduce(replicas=2, confirmation=1, diagnostics=False, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs",
+                       summaries_dir=root / "summaries", report_dir=root / "docs", workers=2)
     return root, result
 
 
@@ -65,12 +66,12 @@ def test_a_summary_of_another_format_is_refused(tmp_path):
 def test_campaign_runs_each_member_once_and_picks_up_from_summaries(campaign):
     root, result = campaign
     members = result.spec.members()
-    # cases x replicas, the no-drag controls of the three set-ups, explicit Euler for two of them
-    assert len(members) == 2 * 3 * 2 + 3 * 2 + 2 * 2 and result.ran == len(members) and not result.failed
+    # cases x (discovery + confirmation) replicas, the no-drag controls of the three set-ups, explicit Euler for two of them
+    assert len(members) == 2 * 3 * 3 + 3 * 2 + 2 * 2 and result.ran == len(members) and not result.failed
     for m in members:
         assert summary_path(root / "summaries", m.key).exists()
-    again = reproduce(replicas=2, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs2", summaries_dir=root / "summaries",
-                      report_dir=root / "docs2", workers=1)
+    again = reproduce(replicas=2, confirmation=1, diagnostics=False, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs2",
+                      summaries_dir=root / "summaries", report_dir=root / "docs2", workers=1)
     assert again.ran == 0 and again.summarised == len(members)
     assert not (root / "runs2").exists()  # nothing was run: every member had its summary
     controls = [m for m in members if m.overrides.get("run.kernel") == "none"]
@@ -83,53 +84,81 @@ def test_campaign_runs_each_member_once_and_picks_up_from_summaries(campaign):
         assert m.seed == twin[m.key.replace("-integrator-euler", "")].seed
 
 
-def test_the_report_tests_every_claim_under_every_reading_and_embeds_its_figures(campaign):
+def test_the_report_tests_every_claim_under_every_combination_of_readings_and_embeds_its_figures(campaign):
     root, result = campaign
     docs = root / "docs"
-    md, page = (docs / "report.md").read_text(), (docs / "report.html").read_text()
+    md, page, grid = (docs / "report.md").read_text(), (docs / "report.html").read_text(), (docs / "report_grid.md").read_text()
     data = json.loads((docs / "report.json").read_text())
     keys = {r["key"] for r in data["rows"]}
     for key in ("circle-vf-range-5", "rectangle-heads-2.5", "triangle-phi-end-5", "circle-w-over-l-5", "triangle-head-tail-2.5",
-                "circle-one-head-2.5", "rectangle-gauss-5", "triangle-phi-spread-5"):
+                "circle-one-head-2.5", "rectangle-gauss-5", "triangle-phi-spread-5", "triangle-phi-start-median-5"):
         assert key in keys, key
     words = {"agree", "differ", "inconclusive", "reading-dependent"}
     for row in data["rows"]:
-        assert row["verdict"] in words and set(row["by_reading"].values()) <= words - {"reading-dependent"}
-        assert "default" in row["by_reading"]
+        assert row["verdict"] in words and {p["verdict"] for p in row["grid"]} <= words - {"reading-dependent"}
+        assert row["grid"][0]["readings"] == {} and sum(row["counts"].values()) == len(row["grid"])
+        assert set(row["by_scale"]) == {"0.5", "1.0", "1.5"} and row["tolerance"] in ("robust", "not robust", "none")
     heads = next(r for r in data["rows"] if r["key"] == "rectangle-heads-5")
-    assert set(heads["by_reading"]) == {"default", "aggregation=flow", "min_head=1"}  # three readings of the head count
+    assert len(heads["grid"]) == 32  # every combination of the five head readings, aggregation = flow with min_head = 1 among them
+    assert {"aggregation": "flow", "min_head": 1} in [p["readings"] for p in heads["grid"]]
+    gauss = next(r for r in data["rows"] if r["key"] == "rectangle-gauss-5")
+    assert len(gauss["grid"]) == 64
     angle = next(r for r in data["rows"] if r["key"] == "triangle-phi-end-5")
-    assert set(angle["by_reading"]) == {"default", "chain=nearest"}
+    assert [p["readings"] for p in angle["grid"]] == [{}, {"chain": "nearest"}]
     for est in angle["estimates"].values():  # every number has its interval over replicas
-        assert {"value", "low", "high", "n"} <= set(est) and est["n"] == 2
+        assert {"value", "low", "high", "n"} <= set(est) and est["n"] == 3
+    sets = data["sets"]
+    assert {r["n"] for r in sets["discovery"]} == {2} and {r["n"] for r in sets["confirmation"]} == {1} and {r["n"] for r in sets["pooled"]} == {3}
+    assert data["rules"]["hash"] and data["discovery_replicas"] == 2
     checks = {c["key"] for c in data["checks"]}
-    assert {"gamma-5", "circle-no-drag", "rectangle-width-prop"} <= checks  # apart from the claims
+    assert {"gamma-5", "circle-no-drag", "triangle-no-drag", "rectangle-width-prop"} <= checks  # apart from the claims
     assert not checks & keys
     assert {d["quantity"] for d in data["integrator_effect"]} >= {"heads at t_end", "φ_f over the last quarter [°]"}
     assert all(d["pairs"] == 2 for d in data["integrator_effect"])
+    assert {v["claim"] for vs in data["step_verdicts"].values() for v in vs} >= {"rectangle-heads", "triangle-phi-end"}
     meaning = {m["a_p_mm"]: m for m in data["physical_meaning"]}
-    assert meaning[5.0]["re_s"] > 1e4 and meaning[5.0]["tau_p"] > 1.0  # Stokes drag and no inertia are far from true here
-    for section in ("## The paper's claims", "## Checks that cannot fail", "## Does the integrator shape the head?",
-                    "## What the numbers mean physically", "## The readings of the paper's words", "reading-dependent"):
+    assert meaning[5.0]["re_s"] > 1e4 and meaning[5.0]["tau_p"] > 1.0 and meaning[5.0]["st_f"] > 1.0  # Stokes drag and no inertia are far from true here
+    for section in ("## The paper's claims", "## Checks that cannot fail", "## Does the method shape the head?", "## What the confirmation changed",
+                    "## What the numbers mean physically", "## The readings of the paper's words", "## Rows the replicas do not resolve",
+                    "Rules and readings: hash"):
         assert section in md
+    assert "## heads at t_end (5 mm)" in grid and "aggregation=flow, min_head=1" in grid
     assert page.count("data:image/png;base64,") >= 10 and "<img" in page and "src=\"report_figures" not in page
-    for name in ("psi6_heads.png", "speed_scaled_circle.png", "fig05a_front_speed_circle.png", "fig10_frontal_angle.png"):
+    for name in ("psi6_heads.png", "speed_scaled_circle.png", "fig05a_front_speed_circle.png", "fig10_frontal_angle.png", "early_phi.png"):
         assert (docs / "report_figures" / name).stat().st_size > 1000
     assert "*Fig. 4: the circle" in md and "<figcaption>Fig. 10: (a)" in page  # every figure has its caption
     assert "we have no data" in md  # Fig. 9c's: the experiments it is compared with are not drawn
 
 
-def test_the_report_is_rebuilt_from_the_summaries_under_another_reading(campaign):
-    """--report-only with a reading: the verdict column is that reading's, and nothing is run."""
+def test_the_report_is_rebuilt_from_the_summaries_under_other_base_readings(campaign):
+    """--report-only with a reading: the ours column is that reading's, the grid the same combinations, nothing is run."""
     from powdercloud.analysis.readings import Readings
 
     root, _ = campaign
-    again = reproduce(replicas=2, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs3", summaries_dir=root / "summaries",
-                      report_dir=root / "docs3", run=False, readings=Readings(min_head=1))
+    again = reproduce(replicas=2, confirmation=1, diagnostics=False, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs3",
+                      summaries_dir=root / "summaries", report_dir=root / "docs3", run=False, readings=Readings(min_head=1))
     assert again.ran == 0 and not (root / "runs3").exists()
     heads = next(r for r in again.report["rows"] if r["key"] == "rectangle-heads-5")
-    assert set(heads["by_reading"]) == {"min_head=1", "aggregation=flow, min_head=1", "default"}
+    assert heads["grid"][0]["readings"] == {"min_head": 1} and len(heads["grid"]) == 32
     assert again.report["readings"]["min_head"] == 1
+
+
+def test_the_campaign_with_its_diagnostics():
+    """The confirmation replicas come after the discovery ones with their own seeds; the convergence runs
+    start from the packings of the first ten; the set-up readings are their own cases."""
+    from powdercloud.campaign import paper_campaign
+
+    spec = paper_campaign(confirmation=20, diagnostics=True)
+    members = spec.members()
+    seeds = {m.key: m.seed for m in members}
+    circle = [m for m in members if m.case == "circle-1mm"]
+    assert len(circle) == 40 and len({m.seed for m in circle}) == 40
+    assert {m.key: m.seed for m in paper_campaign().members()}.items() <= seeds.items()  # the discovery campaign is unchanged
+    half = [m for m in members if "integrator_options" in m.case]
+    assert {m.case for m in half} == {"rectangle-5mm-integrator_options-delta-0.01", "triangle-5mm-integrator_options-delta-0.01"}
+    assert all(m.seed == seeds[m.key.replace("-integrator_options-delta-0.01", "")] for m in half) and len(half) == 20
+    shapes = {m.case for m in members if "reading-full" in m.case or "aspect-base" in m.case}
+    assert len(shapes) == 6 and len([m for m in members if m.case == "rectangle-1mm-reading-full"]) == 2
 
 
 def test_psi6_of_lattices():

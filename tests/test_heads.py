@@ -240,3 +240,80 @@ def test_circle_run_forms_one_head_at_every_frame():
     # towards a crescent, wider than thick
     assert sizes[-1] < 0.8 * sizes[0]
     assert aspects[0] < 1.3 < aspects[-1]
+
+
+# ----------------------------------------------------------------------------- the vectorised forms against direct codings
+
+
+def _direct_leads_front(pos, members, others, tolerance=4.0, share=0.5, width=4.0):
+    """leads_front written out per bin, as first implemented: the reference for the range-maximum form."""
+    oth = np.setdiff1d(others, members)
+    origin = pos[members, 1].min()
+    b_mem = np.floor((pos[members, 1] - origin) / width).astype(int)
+    nb = b_mem.max() + 1
+    front = np.full(nb, -np.inf)
+    np.maximum.at(front, b_mem, pos[members, 0])
+    ahead = np.full(nb, -np.inf)
+    b_oth = np.floor((pos[oth, 1] - origin) / width).astype(int)
+    inside = (b_oth >= 0) & (b_oth < nb)
+    np.maximum.at(ahead, b_oth[inside], pos[oth[inside], 0])
+    occupied = np.isfinite(front)
+    return np.count_nonzero(occupied & ~(ahead > front + tolerance)) >= share * np.count_nonzero(occupied)
+
+
+def _direct_head_shape(pos, mem, width=4.0):
+    """head_shape per head, as first implemented (the reference for head_shapes)."""
+    x, y = pos[mem, 0], pos[mem, 1]
+    left, right, outer = mem[np.argmin(y)], mem[np.argmax(y)], mem[np.argmax(x)]
+    y_lo, y_hi = y.min(), y.max()
+    b = np.floor((y - y_lo) / width).astype(int)
+    order = np.lexsort((x, b))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = b[order][1:] != b[order][:-1]
+    rear = order[first]
+    centres = y_lo + (b[rear] + 0.5) * width
+    central = (centres >= y_lo + (y_hi - y_lo) / 4) & (centres <= y_hi - (y_hi - y_lo) / 4)
+    cand = rear[central] if central.any() else rear
+    inner = mem[cand[np.argmax(x[cand])]]
+    return y_hi - y_lo, pos[outer, 0] - pos[inner, 0], (left, right, outer, inner)
+
+
+def test_every_groups_front_test_at_once_equals_the_direct_test():
+    rng = np.random.default_rng(11)
+    for trial in range(20):
+        pos = np.round(rng.uniform(0, 80, (400, 2)) * 64) / 64  # on a grid, so that bin edges are hit exactly too
+        groups = rng.integers(-1, 12, 400)
+        hiders = rng.random(400) < 0.6
+        got = heads.fronting_groups(pos, groups, 12, hiders)
+        for g in range(12):
+            members = np.flatnonzero(groups == g)
+            if len(members):
+                assert got[g] == _direct_leads_front(pos, members, np.flatnonzero(hiders)), (trial, g)
+
+
+def test_every_heads_shape_at_once_equals_the_direct_shape():
+    rng = np.random.default_rng(12)
+    for trial in range(20):
+        pos = np.round(rng.uniform(0, 60, (300, 2)) * 16) / 16  # ties in x and y
+        labels = rng.integers(-1, 8, 300)
+        labels[labels == 7] = 6  # a head may be large
+        n = int(labels.max()) + 1
+        if any(not np.any(labels == h) for h in range(n)):
+            continue
+        for h, shape in enumerate(heads.head_shapes(pos, labels, n)):
+            w, l_, (left, right, outer, inner) = _direct_head_shape(pos, np.flatnonzero(labels == h))
+            assert (shape.w_h, shape.l_h) == (w, l_)
+            assert shape.targets == {"left": left, "right": right, "outer": outer, "inner": inner}
+
+
+def test_the_grid_equals_each_setting_alone():
+    from itertools import product
+
+    pos = np.vstack([hex_columns(8, 12, 2.02), hex_columns(3, 3, 2.02, origin=(-30.0, 5.0)),
+                     np.random.default_rng(2).uniform((-80.0, -20.0), (-20.0, 40.0), (150, 2))])
+    settings = [heads.HeadSettings(*s) for s in product((True, False), ("parts", "flow"), (8.0, 0.0), (13, 1), (0.5, 0.0))]
+    for s, det in zip(settings, heads.find_heads_grid(pos, settings)):
+        alone = heads.find_heads(pos, include_self=s.include_self, aggregation=s.aggregation, merge_distance=s.merge_distance,
+                                 min_size=s.min_size, front_share=s.front_share)
+        assert np.array_equal(det.labels, alone.labels) and det.rejected == alone.rejected
+    assert len({heads.find_heads_grid(pos, [s])[0].n_heads for s in settings}) > 1  # the settings do change the heads

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from powdercloud.analysis import angle, heads
-from powdercloud.analysis.readings import ALTERNATIVES, DEFAULT, Readings, speed_half_window, variants
+from powdercloud.analysis.readings import ALTERNATIVES, DEFAULT, HEAD_OPTIONS, Readings, combinations, speed_half_window
 from test_heads import hex_columns, hex_patch
 
 
@@ -25,10 +25,42 @@ def test_readings_refuse_what_they_do_not_know():
     assert Readings.from_mapping({"min_head": 1}).label == "min_head=1" and DEFAULT.label == "default"
 
 
-def test_the_variants_change_one_option_at_a_time():
-    found = list(variants(("min_head", "chain")))
-    assert found[0] == DEFAULT and [r.changed() for r in found[1:]] == [{"min_head": 1}, {"chain": "nearest"}]
-    assert all(len(r.changed()) == 1 for name in ALTERNATIVES for r in list(variants((name,)))[1:])
+def test_combinations_are_every_combination_not_one_change_at_a_time():
+    found = list(combinations(("min_head", "chain")))
+    assert found[0] == DEFAULT and len(found) == 4
+    assert {tuple(sorted(r.changed().items())) for r in found} == {(), (("min_head", 1),), (("chain", "nearest"),),
+                                                                    (("chain", "nearest"), ("min_head", 1))}
+    assert len(list(combinations(HEAD_OPTIONS))) == 2 ** len(HEAD_OPTIONS)
+    assert list(combinations(())) == [DEFAULT]
+    base = Readings(min_head=1)
+    assert next(iter(combinations(("min_head",), base))) == base  # the base first, the default among the others
+    assert {r.min_head for r in combinations(("min_head",), base)} == {1, 13}
+    with pytest.raises(ValueError, match="unknown reading colour"):
+        list(combinations(("colour",)))
+
+
+def test_only_keeps_the_options_a_measurement_depends_on():
+    r = Readings(min_head=1, chain="nearest", sizes="edges")
+    assert r.only(("chain",)) == Readings(chain="nearest") and r.only(()) == DEFAULT
+    assert Readings(merge_distance=0).merge_distance == 0.0 and Readings(merge_distance=0) == Readings(merge_distance=0.0)
+    with pytest.raises(ValueError, match="merge_distance"):
+        Readings(merge_distance=-1.0)
+    with pytest.raises(ValueError, match="front_test"):
+        Readings(front_test="maybe")
+
+
+def test_the_fixed_choices_are_readings_that_change_the_heads():
+    """The front test, the merge distance and the self count each change what they say: a group
+    hidden behind the front counts only without the front test; two groups 5 a_p apart are one head
+    only with merging; n and n′ shift by one step without the particle itself."""
+    front = hex_columns(6, 8, 2.02)
+    behind = hex_columns(4, 4, 2.02, origin=(-60.0, 2.0))  # a dense group far behind the front, within its width: hidden by it
+    pos = np.vstack([front, behind])
+    assert heads.find_heads(pos).n_heads == 1 and heads.find_heads(pos, front_share=0).n_heads == 2
+    with_self = heads.find_heads(pos)
+    without = heads.find_heads(pos, include_self=False)
+    assert np.array_equal(with_self.n - 1, without.n)
+    assert heads.find_heads(pos, merge_distance=0.0).n_heads >= heads.find_heads(pos).n_heads
 
 
 def test_the_aggregation_reading_takes_the_maximum_per_part_or_over_the_flow():

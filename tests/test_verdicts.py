@@ -68,3 +68,32 @@ def test_the_interval_is_reproducible_and_resamples_replicas_not_their_parts():
     assert per_replica == V.bootstrap(runs, lambda rs: float(np.mean(np.concatenate(rs))))
     pooled = V.bootstrap(list(np.concatenate(runs)), np.mean)  # treating the 60 heads as independent
     assert (pooled.high - pooled.low) < 0.6 * (per_replica.high - per_replica.low)
+
+
+def test_resample_draws_what_bootstrap_draws_all_at_once():
+    """The stacked resampling gives the bootstrap's interval for the same statistic, for one statistic or several."""
+    runs = np.random.default_rng(3).normal(5.0, 2.0, (12, 7))
+    loop = V.bootstrap(list(runs), lambda rs: float(np.mean(np.stack(rs)[:, 2])))
+    stacked = V.resample(runs, lambda x: x[:, :, 2].mean(axis=1))
+    assert (stacked.value, stacked.n) == (loop.value, loop.n)
+    assert stacked.low == pytest.approx(loop.low, rel=1e-12) and stacked.high == pytest.approx(loop.high, rel=1e-12)
+    a, b = V.resample(runs, lambda x: np.column_stack([x[:, :, 2].mean(axis=1), x[:, :, 2].max(axis=1)]))
+    assert (a.low, a.high) == (stacked.low, stacked.high) and b.value == runs[:, 2].max()
+    one = V.resample(runs[:1], lambda x: x[:, :, 0].mean(axis=1))
+    assert not one.finite and one.value == runs[0, 0]
+
+
+def test_half_samples_draw_half_the_replicas_without_repeats():
+    picks = V._picks(9, 300, 1, "half")
+    assert picks.shape == (300, 4) and all(len(set(row)) == 4 for row in picks)
+    with pytest.raises(ValueError, match="scheme"):
+        V._picks(9, 10, 0, "jackknife")
+    e = V.resample(np.arange(10.0)[:, None], lambda x: x[:, :, 0].mean(axis=1), scheme="half")
+    assert e.value == 4.5 and 2.0 < e.low < 3.5 and 5.5 < e.high < 7.0  # the mean of 0..9 amid the spread of half-sample means
+
+
+@pytest.mark.parametrize("mean, expected", [(5.0, V.AGREE), (1.0, V.DIFFER), (3.0, V.INCONCLUSIVE)])
+def test_at_least_and_at_most_say_each_word(mean, expected):
+    e = est(replicas(mean, 0.5))
+    assert V.at_least(e, 3.0) == expected
+    assert V.at_most(est(replicas(-mean, 0.5)), -3.0) == expected

@@ -577,41 +577,27 @@ def ensemble(
              "error; 130 interrupted (run the same command again to continue).")
 def reproduce(
     replicas: Annotated[int, _opt("--replicas", help="Discovery replicas per case, >= 1. Default 20 (the paper's).", min=1)] = 20,
-    confirmation: Annotated[
-        int, _opt("--confirmation", help="Confirmation replicas per paper case after the discovery ones (seeds disjoint from "
-                  "theirs), >= 0. Default 20.", min=0)
-    ] = 20,
+    confirmation: Annotated[int, _opt("--confirmation", help="Held-out replicas per paper case after those, >= 0. Default 20.", min=0)] = 20,
     sizes: Annotated[Optional[list[float]], _opt("--sizes", help="Particle radii a_p [mm], repeatable. Default 1, 2.5 and 5 (the paper's).")] = None,
     setups: Annotated[Optional[list[str]], _opt("--setups", help="Set-ups, repeatable: circle, rectangle, triangle. Default all three.")] = None,
     no_controls: Annotated[bool, _opt("--no-controls", help="Leave out the no-drag controls (kernel none, a_p = 5 mm).")] = False,
     no_euler: Annotated[bool, _opt("--no-euler", help="Leave out the explicit-Euler comparison (rectangle and triangle, a_p = 5 mm).")] = False,
-    no_diagnostics: Annotated[
-        bool, _opt("--no-diagnostics", help="Leave out the step's convergence runs (half the displacement bound, 5 mm) and the "
-                   "set-up readings (the rectangle's full width, the triangle's base).")
-    ] = False,
-    cases: Annotated[
-        Optional[list[str]], _opt("--cases", metavar="PATTERN", help="Run only the cases matching this pattern (fnmatch, e.g. "
-                                  "'triangle-*'), repeatable; the report still reads every summary. Default every case.")
-    ] = None,
+    no_diagnostics: Annotated[bool, _opt("--no-diagnostics", help="Leave out the half-step runs and the set-ups' other readings.")] = False,
+    cases: Annotated[Optional[list[str]], _opt("--cases", metavar="PATTERN", help="Run only the cases matching it (fnmatch), repeatable.")] = None,
     runs_dir: Annotated[Path, _opt("--runs-dir", help="Where the runs go (not committed). Default runs/campaign.")] = Path("runs/campaign"),
-    summaries: Annotated[
-        Path, _opt("--summaries", help="Where each finished run's summary goes, and is found again. Default docs/campaign.")
-    ] = Path("docs/campaign"),
+    summaries: Annotated[Path, _opt("--summaries", help="Where each run's summary goes and is found again. Default docs/campaign.")] = Path("docs/campaign"),
     report_dir: Annotated[Path, _opt("--report-dir", help="Where report.md and report.html go. Default docs.")] = Path("docs"),
     report_only: Annotated[bool, _opt("--report-only", help="Run nothing: write the report from the summaries there are.")] = False,
     reading: Annotated[
         Optional[list[str]],
-        _opt("--reading", metavar="NAME=VALUE", help="A reading of the paper's words for the verdict column, repeatable: "
-             "aggregation=parts|flow, min_head=N, chain=outermost|nearest, speed_window=frame|sample, front=paper|flow, "
-             "sizes=centres|edges (docs/model.md, 'Readings'). Default the argued defaults."),
+        _opt("--reading", metavar="NAME=VALUE", help="A base reading of the paper's words (the ours column), repeatable: "
+             "aggregation=parts|flow, min_head=N, front_test=on|off, merge_distance=D, self_count=included|excluded, "
+             "chain=outermost|nearest, speed_window=frame|sample, front=paper|flow, sizes=centres|edges (docs/model.md, 'Readings')."),
     ] = None,
     scheduler: Annotated[
         Optional[str], _opt("--scheduler", help="Address of a running Dask scheduler (default: a local cluster).", rich_help_panel=_DASK)
     ] = None,
-    workers: Annotated[
-        Optional[int], _opt("--workers", help="Worker processes of the local cluster. Default: cores / threads per run.", min=1,
-                            rich_help_panel=_DASK)
-    ] = None,
+    workers: Annotated[Optional[int], _opt("--workers", help="Worker processes. Default: cores / threads per run.", min=1, rich_help_panel=_DASK)] = None,
     threads_per_run: Annotated[int, _opt("--threads-per-run", help="numba threads of each run, >= 1. Default 1.", min=1, rich_help_panel=_DASK)] = 1,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="No progress display; warnings and errors still show.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Debug messages, and a full traceback on errors.")] = False,

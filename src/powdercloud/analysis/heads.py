@@ -35,18 +35,21 @@ and y across it.  The rules, with their reasons, are in docs/model.md; in short:
    forefront is the one of largest x among the bins of the central half of the head's width (the
    horn tips and rounded ends, where front and rear edges meet, are left out).  l_h is the x of the
    outer forefront minus the x of the inner forefront.  Both are distances between particle
-   centres, in a_p.
+   centres, in a_p (:mod:`.headshape`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
+
+from .headshape import PROFILE_BIN, HeadShape, as_index, bins, head_shape, head_shapes, plane_positions
 
 __all__ = [
     "NEIGHBOUR_RADIUS",
@@ -65,10 +68,14 @@ __all__ = [
     "group_components",
     "merge_close_groups",
     "leads_front",
+    "fronting_groups",
+    "HeadSettings",
     "HeadShape",
     "head_shape",
+    "head_shapes",
     "HeadDetection",
     "find_heads",
+    "find_heads_grid",
     "measure_heads",
 ]
 
@@ -84,18 +91,6 @@ MERGE_DISTANCE = 8.0
 """Groups of head particles of one aggregation part closer than this are one head [a_p] (the reach of n′)."""
 FRONT_SHARE = 0.5
 """A head must be unhidden over at least this share of its lateral bins."""
-PROFILE_BIN = 4.0
-"""Width of the lateral bins of the front and rear edges [a_p]: the counting radius of Eq. 6 (two
-particle diameters), so that every bin of a packed edge holds an edge particle."""
-
-
-def _plane_positions(positions: ArrayLike) -> NDArray[np.float64]:
-    pos = np.asarray(positions, dtype=np.float64)
-    if pos.ndim != 2 or pos.shape[1] != 2:
-        raise ValueError(f"positions must have shape (N, 2) (x, y) [a_p], got {pos.shape}")
-    return pos
-
-
 def neighbour_pairs(positions: ArrayLike, cutoff: float = NEIGHBOUR_RADIUS) -> NDArray[np.int64]:
     """All pairs (i < j) with centre distance strictly below ``cutoff``, shape (P, 2)."""
     pos = np.asarray(positions, dtype=np.float64)
@@ -214,10 +209,6 @@ def merge_close_groups(
     return out
 
 
-def _bins(y: NDArray[np.float64], origin: float, width: float) -> NDArray[np.int64]:
-    return np.floor((y - origin) / width).astype(np.int64)
-
-
 def leads_front(
     positions: ArrayLike,
     members: ArrayLike,
@@ -241,102 +232,92 @@ def leads_front(
     others : array_like of int or bool mask
         Particles that can hide it (those of the group itself are ignored).
     """
-    pos = _plane_positions(positions)
-    mem = _index(members, len(pos))
-    oth = np.setdiff1d(_index(others, len(pos)), mem)
+    pos = plane_positions(positions)
+    mem = as_index(members, len(pos))
     if len(mem) == 0:
         return False
-    origin = pos[mem, 1].min()
-    b_mem = _bins(pos[mem, 1], origin, bin_width)
-    nb = int(b_mem.max()) + 1
-    front = np.full(nb, -np.inf)
-    np.maximum.at(front, b_mem, pos[mem, 0])
+    groups = np.full(len(pos), -1, dtype=np.int64)
+    groups[mem] = 0
+    hiders = np.zeros(len(pos), dtype=bool)
+    hiders[as_index(others, len(pos))] = True
+    return bool(fronting_groups(pos, groups, 1, hiders, tolerance, share, bin_width)[0])
+
+
+def _range_max(values: NDArray[np.float64], lo: NDArray[np.int64], hi: NDArray[np.int64]) -> NDArray[np.float64]:
+    """max(values[lo:hi]) for each pair of bounds (-inf for an empty range), by a sparse table."""
+    out = np.full(len(lo), -np.inf)
+    n = len(values)
+    if n == 0 or len(lo) == 0:
+        return out
+    table = [values]
+    while 2 ** len(table) <= n:
+        prev, half = table[-1], 2 ** (len(table) - 1)
+        table.append(np.maximum(prev[:-half], prev[half:]))
+    ok = hi > lo
+    span = hi[ok] - lo[ok]
+    level = np.floor(np.log2(span)).astype(np.int64)
+    level -= (2 ** level > span)  # guard log2's rounding at powers of two
+    level += (2 ** (level + 1) <= span)
+    res = np.empty(len(span))
+    for k in np.unique(level):
+        sel = level == k
+        a, b = lo[ok][sel], hi[ok][sel] - 2**k
+        res[sel] = np.maximum(table[k][a], table[k][b])
+    out[ok] = res
+    return out
+
+
+def fronting_groups(
+    positions: NDArray[np.float64],
+    groups: NDArray[np.int64],
+    n_groups: int,
+    hiders: NDArray[np.bool_],
+    tolerance: float = FRONT_TOLERANCE,
+    share: float = FRONT_SHARE,
+    bin_width: float = PROFILE_BIN,
+) -> NDArray[np.bool_]:
+    """:func:`leads_front` of every group at once: whether each of the groups 0 .. n_groups-1
+    (``groups``: label per particle, -1 none) is unhidden over at least ``share`` of its bins, hidden
+    by ``hiders`` (a mask; a group's own members never hide it: they lie behind its frontmost particle
+    in their bin, and ``tolerance`` >= 0).
+
+    The largest x of the hiders in each bin of each group is a range maximum over the hiders sorted by
+    y, so the cost is O((N + bins) log N) for all groups together.
+    """
+    if tolerance < 0:
+        raise ValueError(f"tolerance = {tolerance}: must be >= 0 [a_p]")
+    pos = np.asarray(positions, dtype=np.float64)
+    g_all = np.asarray(groups, dtype=np.int64)
+    idx = np.flatnonzero(g_all >= 0)
+    result = np.zeros(n_groups, dtype=bool)
+    if len(idx) == 0 or n_groups == 0:
+        return result
+    g = g_all[idx]
+    x, y = pos[idx, 0], pos[idx, 1]
+    origin = np.full(n_groups, np.inf)
+    np.minimum.at(origin, g, y)
+    b = bins(y, origin[g], bin_width)
+    nb = np.zeros(n_groups, dtype=np.int64)
+    np.maximum.at(nb, g, b + 1)
+    offset = np.concatenate([[0], np.cumsum(nb)[:-1]])
+    key = offset[g] + b
+    front = np.full(int(nb.sum()), -np.inf)
+    np.maximum.at(front, key, x)
     occupied = np.isfinite(front)
-    ahead = np.full(nb, -np.inf)
-    if len(oth):
-        b_oth = _bins(pos[oth, 1], origin, bin_width)
-        inside = (b_oth >= 0) & (b_oth < nb)
-        np.maximum.at(ahead, b_oth[inside], pos[oth[inside], 0])
-    hidden = ahead > front + tolerance
-    free = np.count_nonzero(occupied & ~hidden)
-    return bool(free >= share * np.count_nonzero(occupied))
-
-
-def _index(sel: ArrayLike, n: int) -> NDArray[np.int64]:
-    a = np.asarray(sel)
-    if a.dtype == bool:
-        if a.shape != (n,):
-            raise ValueError(f"a mask must have shape ({n},), got {a.shape}")
-        return np.flatnonzero(a)
-    return np.asarray(a, dtype=np.int64).ravel()
-
-
-@dataclass(frozen=True)
-class HeadShape:
-    """Size of one head (Fig. 8c), distances between particle centres [a_p].
-
-    Attributes
-    ----------
-    w_h : float
-        Width: y of the outermost particle on one side minus that on the other.
-    l_h : float
-        Layer thickness: x of the outer forefront minus x of the inner forefront.
-    targets : dict
-        The four target particles (indices into the positions): ``"left"`` (smallest y), ``"right"``
-        (largest y), ``"outer"`` (forefront of the outer edge), ``"inner"`` (forefront of the inner edge).
-    n_particles : int
-        Number of particles in the head.
-    """
-
-    w_h: float
-    l_h: float
-    targets: dict
-    n_particles: int
-
-    @property
-    def aspect(self) -> float:
-        """w_h / l_h (NaN if l_h is 0)."""
-        return self.w_h / self.l_h if self.l_h > 0 else float("nan")
-
-
-def head_shape(positions: ArrayLike, members: ArrayLike, bin_width: float = PROFILE_BIN) -> HeadShape:
-    """Width w_h and layer thickness l_h of one head from its four target particles (Fig. 8c).
-
-    Parameters
-    ----------
-    positions : array_like, shape (N, 2)
-        (x, y) of all particles [a_p].
-    members : array_like of int or bool mask
-        The head's particles.
-    bin_width : float
-        Lateral bin of the inner (rear) edge [a_p].
-    """
-    pos = _plane_positions(positions)
-    mem = _index(members, len(pos))
-    if len(mem) == 0:
-        raise ValueError("a head needs at least one particle")
-    x, y = pos[mem, 0], pos[mem, 1]
-    left, right, outer = mem[np.argmin(y)], mem[np.argmax(y)], mem[np.argmax(x)]
-    y_lo, y_hi = y.min(), y.max()
-    width = y_hi - y_lo
-    b = _bins(y, y_lo, bin_width)
-    # rearmost particle of each lateral bin: the inner (upslope) edge
-    order = np.lexsort((x, b))  # by bin, then x ascending
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = b[order][1:] != b[order][:-1]
-    rear = order[first]  # local indices, one per occupied bin
-    centres = y_lo + (b[rear] + 0.5) * bin_width
-    central = (centres >= y_lo + width / 4) & (centres <= y_hi - width / 4)
-    if not central.any():
-        central = np.ones(len(rear), dtype=bool)
-    cand = rear[central]
-    inner = mem[cand[np.argmax(x[cand])]]
-    return HeadShape(
-        w_h=float(width),
-        l_h=float(pos[outer, 0] - pos[inner, 0]),
-        targets={"left": int(left), "right": int(right), "outer": int(outer), "inner": int(inner)},
-        n_particles=int(len(mem)),
-    )
+    owner = np.repeat(np.arange(n_groups), nb)
+    local = np.arange(len(front)) - offset[owner]
+    h = np.flatnonzero(np.asarray(hiders, dtype=bool))
+    order = np.argsort(pos[h, 1], kind="stable")
+    hy, hx = pos[h, 1][order], pos[h, 0][order]
+    lo_edge = origin[owner] + local * bin_width
+    lo = np.searchsorted(hy, lo_edge, side="left")
+    hi = np.searchsorted(hy, lo_edge + bin_width, side="left")
+    ahead = _range_max(hx, lo, hi)
+    free = occupied & ~(ahead > front + tolerance)
+    n_free = np.bincount(owner, weights=free, minlength=n_groups)
+    n_occupied = np.bincount(owner, weights=occupied, minlength=n_groups)
+    result[:] = (n_occupied > 0) & (n_free >= share * n_occupied)
+    return result
 
 
 @dataclass
@@ -391,6 +372,30 @@ class HeadDetection:
         return int(np.count_nonzero(self.labels >= 0))
 
 
+class HeadSettings(NamedTuple):
+    """The settings of :func:`find_heads` that the readings vary (one point of a grid).
+
+    Attributes
+    ----------
+    include_self : bool
+        Whether n and n′ count the particle itself.
+    aggregation : {"parts", "flow"}
+        Where the criterion's maximum is taken.
+    merge_distance : float
+        Groups of one part closer than this are one head [a_p]; 0 switches merging off.
+    min_size : int
+        Smallest head [particles]; 0 or 1 switches the size test off.
+    front_share : float
+        The front test's share of unhidden bins; 0 switches the test off.
+    """
+
+    include_self: bool = True
+    aggregation: str = "parts"
+    merge_distance: float = MERGE_DISTANCE
+    min_size: int = MIN_HEAD_SIZE
+    front_share: float = FRONT_SHARE
+
+
 def find_heads(
     positions: ArrayLike,
     index: str = "n_prime",
@@ -433,38 +438,79 @@ def find_heads(
     -------
     HeadDetection
     """
-    pos = _plane_positions(positions)
+    setting = HeadSettings(include_self, aggregation, merge_distance, min_size, front_share)
+    return find_heads_grid(positions, [setting], index, cutoff=cutoff, fraction=fraction, front_tolerance=front_tolerance,
+                           bin_width=bin_width)[0]
+
+
+def find_heads_grid(
+    positions: ArrayLike,
+    settings: Sequence[HeadSettings],
+    index: str = "n_prime",
+    *,
+    cutoff: float = NEIGHBOUR_RADIUS,
+    fraction: float = HEAD_FRACTION,
+    front_tolerance: float = FRONT_TOLERANCE,
+    bin_width: float = PROFILE_BIN,
+) -> list[HeadDetection]:
+    """:func:`find_heads` of one configuration under each of ``settings``, every step computed once
+    for all the settings that share it (the neighbour pairs and parts once; n and n′ per
+    ``include_self``; the criterion and its groups per ``aggregation``; the candidates per
+    ``merge_distance``; the size and front tests per ``min_size`` and ``front_share``).
+
+    Returns
+    -------
+    list of HeadDetection
+        One per setting, in order; equal to :func:`find_heads` with that setting.
+    """
+    pos = plane_positions(positions)
     if index not in ("n_prime", "n"):
         raise ValueError(f"unknown head index {index!r}; expected 'n_prime' or 'n'")
-    if aggregation not in ("parts", "flow"):
-        raise ValueError(f"unknown aggregation {aggregation!r}; expected 'parts' or 'flow'")
-    n, n_prime, pairs = density_indices(pos, cutoff, include_self)
+    for s in settings:
+        if s.aggregation not in ("parts", "flow"):
+            raise ValueError(f"unknown aggregation {s.aggregation!r}; expected 'parts' or 'flow'")
+    pairs = neighbour_pairs(pos, cutoff)
     parts = _components(len(pos), pairs)
-    values = n_prime if index == "n_prime" else n
-    crit = relative_criterion(values, parts if aggregation == "parts" else np.zeros_like(parts), fraction)
-    cand = merge_close_groups(pos, group_components(crit, pairs), parts, merge_distance)
     part_size = np.bincount(parts, minlength=parts.max() + 1 if len(parts) else 0)
-    substantial = part_size[parts] >= max(min_size, 1)
-    accepted: list[tuple[float, NDArray[np.int64]]] = []
-    rejected: dict[int, str] = {}
-    n_cand = int(cand.max()) + 1 if len(cand) and cand.max() >= 0 else 0
-    for c in range(n_cand):
-        mem = np.flatnonzero(cand == c)
-        if len(mem) < min_size:
-            rejected[c] = "small"
-            continue
-        if front_share > 0 and not leads_front(pos, mem, substantial, front_tolerance, front_share, bin_width):
-            rejected[c] = "behind"
-            continue
-        accepted.append((float(pos[mem, 1].mean()), mem))
-    labels = np.full(len(pos), -1, dtype=np.int64)
-    for h, (_, mem) in enumerate(sorted(accepted, key=lambda t: t[0])):
-        labels[mem] = h
-    return HeadDetection(n, n_prime, parts, crit, cand, labels, rejected, index)
+    indices: dict[bool, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+    criteria: dict[tuple, tuple[NDArray[np.bool_], NDArray[np.int64]]] = {}
+    candidates: dict[tuple, NDArray[np.int64]] = {}
+    out = []
+    for s in settings:
+        if s.include_self not in indices:
+            n = _counts(len(pos), pairs, s.include_self)
+            indices[s.include_self] = (n, _sum_over_neighbours(n, pairs, s.include_self))
+        n, n_prime = indices[s.include_self]
+        key = (s.include_self, s.aggregation)
+        if key not in criteria:
+            values = n_prime if index == "n_prime" else n
+            crit = relative_criterion(values, parts if s.aggregation == "parts" else np.zeros_like(parts), fraction)
+            criteria[key] = (crit, group_components(crit, pairs))
+        crit, groups = criteria[key]
+        key = (*key, float(s.merge_distance))
+        if key not in candidates:
+            candidates[key] = merge_close_groups(pos, groups, parts, s.merge_distance)
+        cand = candidates[key]
+        n_cand = int(cand.max()) + 1 if len(cand) and cand.max() >= 0 else 0
+        size = np.bincount(cand[cand >= 0], minlength=n_cand)
+        small = size < s.min_size
+        if s.front_share > 0:
+            substantial = part_size[parts] >= max(s.min_size, 1)
+            fronting = fronting_groups(pos, cand, n_cand, substantial, front_tolerance, s.front_share, bin_width)
+        else:
+            fronting = np.ones(n_cand, dtype=bool)
+        rejected = {int(c): ("small" if small[c] else "behind") for c in np.flatnonzero(small | ~fronting)}
+        accepted = np.flatnonzero(~small & fronting)
+        mean_y = np.bincount(cand[cand >= 0], weights=pos[cand >= 0, 1], minlength=n_cand) / np.maximum(size, 1)
+        relabel = np.full(n_cand + 1, -1, dtype=np.int64)  # the last slot maps -1 to -1
+        relabel[accepted[np.argsort(mean_y[accepted], kind="stable")]] = np.arange(len(accepted))
+        labels = relabel[cand]
+        out.append(HeadDetection(n, n_prime, parts, crit, cand, labels, rejected, index))
+    return out
 
 
 def measure_heads(positions: ArrayLike, detection: HeadDetection | None = None, **kwargs) -> list[HeadShape]:
     """:func:`head_shape` of every head (detected with :func:`find_heads` and ``kwargs`` if not given)."""
-    pos = _plane_positions(positions)
+    pos = plane_positions(positions)
     det = detection if detection is not None else find_heads(pos, **kwargs)
-    return [head_shape(pos, mem) for mem in det.heads]
+    return head_shapes(pos, det.labels, det.n_heads)

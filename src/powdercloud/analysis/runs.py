@@ -26,9 +26,8 @@ import numpy as np
 
 from .. import facts
 from ..progress import track
-from . import angle as angle_mod
-from . import falling, front, heads, replicas
-from .readings import DEFAULT, Readings, speed_half_window
+from . import falling, front, heads, replicas, series
+from .readings import DEFAULT, Readings
 from .stats import gaussian_fit, linear_fit
 from .sweep import as_table, sweep_rows
 
@@ -39,9 +38,9 @@ __all__ = [
     "group_summary",
     "load_trajectory",
     "run_parameters",
-    "front_series",
     "forefronts",
-    "head_size",
+    "trajectory_frames",
+    "measures_dict",
     "falling_measures",
     "width_vs_radius",
     "json_ready",
@@ -77,14 +76,6 @@ def _frame_arrays(traj) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray],
     return times, pos, vel, np.asarray(traj.config.radii, dtype=np.float64)
 
 
-def front_series(times: np.ndarray, x_front: np.ndarray, v_s: float, readings: Readings = DEFAULT, samples: int = facts.SAMPLES) -> np.ndarray:
-    """v_f / v_s at every frame from the forefront's x at every frame (``x_front`` and ``v_s`` in the
-    same length unit per time unit as ``times``), by the centred difference the readings' window gives."""
-    if len(times) < 2:
-        return np.full(len(times), np.nan)
-    return front.normalized_front_speed(times, x_front, v_s, speed_half_window(len(times), readings, samples))
-
-
 def forefronts(positions, radii: np.ndarray, plane: str, readings: Readings = DEFAULT) -> np.ndarray:
     """x of the forefront of each frame's positions [a_p]: the paper's (the first layer's in the
     cross-section) or, with ``readings.front = "flow"``, the whole flow's."""
@@ -93,18 +84,38 @@ def forefronts(positions, radii: np.ndarray, plane: str, readings: Readings = DE
     return np.array([front.front_position(p, radii, plane) for p in positions])
 
 
-def head_size(shape: heads.HeadShape, radii: np.ndarray, readings: Readings = DEFAULT) -> tuple[float, float]:
-    """(w_h, l_h) of a head [a_p] between its target particles' centres or, with ``readings.sizes = "edges"``,
-    to their edges (``radii`` [a_p])."""
-    if readings.sizes == "centres":
-        return shape.w_h, shape.l_h
-    t = shape.targets
-    return shape.w_h + radii[t["left"]] + radii[t["right"]], shape.l_h + radii[t["outer"]] + radii[t["inner"]]
+def trajectory_frames(traj, readings: Sequence[Readings] = (DEFAULT,)) -> series.FrameSet:
+    """A Trajectory's frames for :func:`~.series.measure_run`, with the forefronts ``readings`` need."""
+    times, pos, _, radii = _frame_arrays(traj)
+    t_red = np.array([f.time for f in traj.frames], dtype=np.float64)
+    fronts = {r.front: forefronts(pos, radii, traj.config.plane, r) for r in readings}
+    return series.FrameSet(times, dict(enumerate(pos)), radii, traj.config.plane, fronts, (t_red, 1.0, traj.params.v_s_dimensionless))
+
+
+def measures_dict(m: series.RunMeasures) -> dict:
+    """A run's :class:`~.series.RunMeasures` in the layout of :func:`analyze_trajectory` (the
+    ``front``, ``samples``, ``heads``, ``final_heads``, ``angle`` and ``thickness`` entries)."""
+    out: dict[str, Any] = {}
+    out["front"] = {"times": m.front.times, "x_front": m.front.x_front, "v_f_over_v_s": m.front.v_f_over_v_s,
+                    "half_window": m.front.half_window}
+    if not len(m.sample_times):
+        return out
+    out["samples"] = {"times": m.sample_times, "frames": m.sample_frames}
+    if m.heads is not None and m.final_heads is not None:
+        h = m.heads
+        out["heads"] = {"count": h.count.astype(float), "n_head_particles": h.n_head_particles.astype(float), "w_h": h.w_h, "l_h": h.l_h,
+                        "aspect": h.aspect, "v_f_over_v_s": np.asarray(m.front.v_f_over_v_s[m.sample_frames], float)}
+        f = m.final_heads
+        out["final_heads"] = {"count": f.count, "w_h": f.w_h, "l_h": f.l_h, "n_particles": f.n_particles}
+    if m.angle is not None and m.thickness is not None:
+        out["angle"] = {"times": m.angle.times, "phi_f": m.angle.phi_f, "chain_length": m.angle.chain_length}
+        out["thickness"] = {"head": m.thickness.head, "tail": m.thickness.tail, "ratio": m.thickness.ratio}
+    return out
 
 
 def analyze_trajectory(traj, *, samples: int = facts.SAMPLES, readings: Readings = DEFAULT) -> dict:
     """Every measurement of one run (dimensionless lengths in a_p, times in s, speeds over v_s), read
-    as ``readings`` says.
+    as ``readings`` says (:func:`~.series.measure_run`).
 
     Returns
     -------
@@ -122,67 +133,21 @@ def analyze_trajectory(traj, *, samples: int = facts.SAMPLES, readings: Readings
     if not traj.frames:
         raise ValueError("the trajectory has no frames")
     params, config = traj.params, traj.config
-    plane = config.plane
-    times, pos, vel, radii = _frame_arrays(traj)
-    t_red = np.array([f.time for f in traj.frames], dtype=np.float64)
-    x_front = forefronts(pos, radii, plane, readings)
-    v_rel = front_series(t_red, x_front, params.v_s_dimensionless, readings, samples)
-    t_end = float(times[-1])
+    frames = trajectory_frames(traj, [readings])
+    measured = series.measure_run(frames, [readings], samples).under(readings)
     out: dict[str, Any] = {
         "setup": config.name,
-        "plane": plane,
+        "plane": config.plane,
         "a_p": float(params.a_p),
         "kernel": traj.kernel,
         "n": int(config.n),
-        "t_end": t_end,
+        "t_end": float(frames.times[-1]),
         "v_s": float(params.v_s),
         "readings": asdict(readings),
-        "front": {"times": times, "x_front": x_front, "v_f_over_v_s": v_rel, "half_window": speed_half_window(len(times), readings, samples)},
+        **measures_dict(measured),
     }
-    if t_end <= 0:
-        return out
-    st = replicas.sample_times(t_end, samples)
-    idx = replicas.nearest_frames(times, st)
-    out["samples"] = {"times": st, "frames": idx}
-    if plane == "xy":
-        rows = {k: [] for k in ("count", "n_head_particles", "w_h", "l_h", "aspect", "v_f_over_v_s")}
-        detect = lambda p: heads.find_heads(p, min_size=readings.min_head, aggregation=readings.aggregation)  # noqa: E731
-        for k in idx:
-            det = detect(pos[k])
-            shapes = heads.measure_heads(pos[k], det)
-            main = max(shapes, key=lambda s: s.n_particles) if shapes else None
-            w, l_ = head_size(main, radii, readings) if main else (np.nan, np.nan)
-            rows["count"].append(det.n_heads)
-            rows["n_head_particles"].append(det.n_head_particles)
-            rows["w_h"].append(w)
-            rows["l_h"].append(l_)
-            rows["aspect"].append(w / l_ if l_ > 0 else np.nan)
-            rows["v_f_over_v_s"].append(v_rel[k])
-        out["heads"] = {k: np.asarray(v, float) for k, v in rows.items()}
-        det = detect(pos[-1])
-        sizes = [head_size(s, radii, readings) for s in heads.measure_heads(pos[-1], det)]
-        out["final_heads"] = {
-            "count": det.n_heads,
-            "w_h": np.array([w for w, _ in sizes]),
-            "l_h": np.array([l_ for _, l_ in sizes]),
-            "n_particles": np.array([len(m) for m in det.heads]),
-        }
-    elif plane == "xz":
-        aidx = np.concatenate([[0], idx])
-        phi, length = [], []
-        for k in aidx:
-            fa = angle_mod.frontal_angle(pos[k], pick=readings.chain)
-            phi.append(fa.phi_f)
-            length.append(len(fa.chain))
-        out["angle"] = {"times": times[aidx], "phi_f": np.asarray(phi), "chain_length": np.asarray(length)}
-        th = [angle_mod.thickness_ratio(pos[k], radii) for k in idx]
-        out["thickness"] = {
-            "head": np.array([t.head for t in th]),
-            "tail": np.array([t.tail for t in th]),
-            "ratio": np.array([t.ratio for t in th]),
-        }
-    elif plane == "free":
-        out["falling"] = _falling(traj, times, pos)
+    if config.plane == "free" and out["t_end"] > 0:
+        out["falling"] = _falling(traj, frames.times, [frames.positions[k] for k in range(len(frames.times))])
     return out
 
 

@@ -33,7 +33,8 @@ from numpy.typing import NDArray
 from . import angle as angle_mod
 from . import heads
 from .readings import DEFAULT, Readings
-from .runs import forefronts, front_series, head_size, load_trajectory
+from .runs import forefronts, load_trajectory
+from .series import front_series, head_size
 
 __all__ = ["Measured", "Front", "Head", "Heads", "Angle", "Thickness", "front_of", "heads_of", "frontal_angle_of", "thickness_of"]
 

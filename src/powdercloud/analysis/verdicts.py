@@ -4,7 +4,9 @@ with its interval from a bootstrap over replicas.
 The interval.  Replicas are the independent units (heads, samples and particles of one run are
 correlated), so an interval resamples whole replicas: draw R of the R replicas with replacement,
 compute the statistic on the draw, repeat (:data:`DRAWS` times, a fixed seed so that a report is
-reproducible), and take the central 95 % of the values (:func:`bootstrap`).
+reproducible), and take the central 95 % of the values (:func:`bootstrap`; :func:`resample` draws
+the same for replicas stacked in an array, all draws at once, and also half-samples without
+replacement where a repeated replica would bias the statistic).
 
 The verdict compares that interval with what the paper states, by one of four rules, each three-way:
 
@@ -13,6 +15,7 @@ rule                        agree                     differ                    
 ==========================  ========================  ========================  ====================
 :func:`near` (≈ x, ± tol)   interval inside x ± tol   interval outside x ± tol  it straddles an edge
 :func:`within` (in [a, b])  interval inside [a, b]    interval outside [a, b]   it straddles an edge
+(:func:`at_least`, :func:`at_most`: one end infinite)
 :func:`exceeds` (> b)       interval above b          interval below b          it contains b
 :func:`has_sign` (trend)    interval on the claimed   interval on the other     it contains 0
                             side of 0                 side of 0
@@ -41,8 +44,12 @@ __all__ = [
     "VERDICTS",
     "DRAWS",
     "Estimate",
+    "SCHEMES",
     "bootstrap",
+    "resample",
     "near",
+    "at_least",
+    "at_most",
     "within",
     "exceeds",
     "has_sign",
@@ -90,6 +97,30 @@ class Estimate:
         return f"{f(self.value)} [{f(self.low)}, {f(self.high)}]" if self.finite else f(self.value)
 
 
+SCHEMES = ("bootstrap", "half")
+"""How replicas are resampled: with replacement, R of R (the bootstrap); or without replacement,
+R // 2 of R (half-sampling, for statistics that a repeated replica would bias: a pooled sample's
+distance to a fitted Gaussian counts a repeated replica's values as ties)."""
+
+
+def _picks(n: int, draws: int, seed: int, scheme: str) -> np.ndarray:
+    """Replica indices of each draw, shape (draws, n) for the bootstrap, (draws, n // 2) for half-sampling."""
+    rng = np.random.default_rng(seed)
+    if scheme == "bootstrap":
+        return rng.integers(0, n, size=(draws, n))
+    if scheme == "half":
+        return np.argsort(rng.random((draws, n)), axis=1)[:, : n // 2]
+    raise ValueError(f"unknown resampling scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+
+
+def _estimate(value: float, values: np.ndarray, n: int) -> Estimate:
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return Estimate(value, math.nan, math.nan, n)
+    low, high = np.quantile(values, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
+    return Estimate(value, float(low), float(high), n)
+
+
 def bootstrap(replicas: Sequence[T], statistic: Callable[[Sequence[T]], float], draws: int = DRAWS, seed: int = 0) -> Estimate:
     """``statistic`` of the replicas and its percentile bootstrap interval over replicas.
 
@@ -107,16 +138,44 @@ def bootstrap(replicas: Sequence[T], statistic: Callable[[Sequence[T]], float], 
     value = float(statistic(items))
     if len(items) < 2:
         return Estimate(value, math.nan, math.nan, len(items))
-    rng = np.random.default_rng(seed)
-    picks = rng.integers(0, len(items), size=(draws, len(items)))
     with warnings.catch_warnings():  # a draw of repeated replicas has no spread: its NaN is left out below
         warnings.simplefilter("ignore", RuntimeWarning)
-        values = np.array([statistic([items[i] for i in row]) for row in picks], dtype=np.float64)
-    values = values[np.isfinite(values)]
-    if not len(values):
-        return Estimate(value, math.nan, math.nan, len(items))
-    low, high = np.quantile(values, [(1 - LEVEL) / 2, (1 + LEVEL) / 2])
-    return Estimate(value, float(low), float(high), len(items))
+        values = np.array([statistic([items[i] for i in row]) for row in _picks(len(items), draws, seed, "bootstrap")], dtype=np.float64)
+    return _estimate(value, values, len(items))
+
+
+def resample(values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], draws: int = DRAWS, seed: int = 0,
+             scheme: str = "bootstrap") -> Estimate | tuple[Estimate, ...]:
+    """:func:`bootstrap` of replicas stacked in one array, every draw at once.
+
+    Parameters
+    ----------
+    values : ndarray, shape (R, ...)
+        One row per replica (pad ragged rows with NaN).
+    statistic : callable
+        Maps an array of draws, shape (D, R', ...), to D numbers, or to shape (D, k) for k statistics
+        of the same draws (NaN draws are left out); applied to ``values[None]`` for the value of all
+        the replicas.
+    draws, seed : int
+        As for :func:`bootstrap`; the bootstrap's draws are the same as there, so both give the same
+        interval for the same statistic.
+    scheme : {"bootstrap", "half"}
+        :data:`SCHEMES`.
+
+    Returns
+    -------
+    Estimate, or a tuple of k Estimates
+    """
+    x = np.asarray(values, dtype=np.float64)
+    n = len(x)
+    with warnings.catch_warnings():  # all-NaN slices of a draw: NaN, left out
+        warnings.simplefilter("ignore", RuntimeWarning)
+        value = np.asarray(statistic(x[None]), dtype=np.float64)
+        drawn = np.asarray(statistic(x[_picks(n, draws, seed, scheme)]), dtype=np.float64) if n >= 2 else np.full((0, *value.shape[1:]), np.nan)
+    if value.ndim == 1:
+        return _estimate(float(value[0]), drawn, n) if n >= 2 else Estimate(float(value[0]), math.nan, math.nan, n)
+    return tuple(_estimate(float(value[0, j]), drawn[:, j], n) if n >= 2 else Estimate(float(value[0, j]), math.nan, math.nan, n)
+                 for j in range(value.shape[1]))
 
 
 def _interval(est: Estimate) -> tuple[float, float] | None:
@@ -138,6 +197,16 @@ def within(est: Estimate, low: float, high: float) -> str:
 def near(est: Estimate, target: float, tolerance: float) -> str:
     """The paper's "≈ target": :func:`within` target ± tolerance."""
     return within(est, target - tolerance, target + tolerance)
+
+
+def at_least(est: Estimate, bound: float) -> str:
+    """The paper's "at least bound": :func:`within` [bound, inf)."""
+    return within(est, bound, math.inf)
+
+
+def at_most(est: Estimate, bound: float) -> str:
+    """The paper's "at most bound" (a spread that is "small"): :func:`within` (-inf, bound]."""
+    return within(est, -math.inf, bound)
 
 
 def exceeds(est: Estimate, bound: float) -> str:

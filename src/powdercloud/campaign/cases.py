@@ -1,29 +1,31 @@
 """The campaign's cases: replicas grouped by everything but their random stream, and measured under
-any reading from their summaries.
+any set of readings from their summaries.
 
 A :class:`Case` is the summaries of one member case of the campaign (``circle-5mm``,
 ``triangle-5mm-integrator-euler``, ...): runs whose configurations differ only in ``setup.seed`` and
-``setup.replica`` (:func:`group_cases` never pools two others).  :meth:`Case.measured` gives each
-replica's measurements under a :class:`~powdercloud.analysis.readings.Readings`
-(:func:`measure_summary`, cached): the heads, sizes and frontal angle from the summary's kept frames,
-the front speed from its forefront at every frame.
+``setup.replica`` (:func:`group_cases` never pools two others).  :func:`measure_cases` measures every
+summary once under every reading its claims need (:func:`~powdercloud.analysis.series.measure_run`:
+the heads, sizes and frontal angle from the summary's kept frames, the front speed from its forefront
+at every frame), from the cache where it has them (:mod:`.cache`) and in parallel over the cores where
+it has not; :meth:`Case.measured` then gives each replica's :class:`~powdercloud.analysis.series.RunMeasures`
+under one reading.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
-from typing import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Callable, Sequence
 
 import numpy as np
 
 from .. import facts
 from ..analysis.readings import DEFAULT, Readings
-from ..analysis.runs import analyze_trajectory, front_series
+from ..analysis.series import FrameSet, RunMeasurements, RunMeasures, measure_run
 from ..integrators import DEFAULT_INTEGRATOR
 from .summary import RunSummary
 
-__all__ = ["Case", "group_cases", "measure_summary", "replica_key"]
+__all__ = ["Case", "group_cases", "summary_frames", "measure_summary", "replica_key", "replica_index"]
 
 
 def replica_key(summary: RunSummary) -> str:
@@ -34,19 +36,26 @@ def replica_key(summary: RunSummary) -> str:
     return json.dumps(data, sort_keys=True)
 
 
-def measure_summary(summary: RunSummary, readings: Readings = DEFAULT) -> dict:
-    """The measurements of one replica under ``readings``: :func:`~powdercloud.analysis.runs.analyze_trajectory`
-    of its kept frames, with the front speed of every frame (the table's forefront, the paper's, or the
-    whole flow's, as the readings say)."""
-    out = analyze_trajectory(summary.trajectory(), readings=readings)
+def replica_index(summary: RunSummary) -> int:
+    """The summary's replica k (``<case>/r<k>``)."""
+    return int(summary.key.rsplit("/r", 1)[1])
+
+
+def summary_frames(summary: RunSummary) -> FrameSet:
+    """A summary's kept frames, with the forefront at every frame from its observables table (the
+    paper's front, the first layer's in the cross-section) and from ``flow_front_x`` (the flow's)."""
     obs = summary.observables
     times = np.asarray(obs["time_s"], dtype=np.float64)
     a_p = summary.params.a_p
-    x = np.asarray(summary.flow_front_x, float) if readings.front == "flow" else np.asarray(obs["front_x_m"], float) / a_p
-    v = front_series(times, x * a_p, summary.params.v_s, readings)  # m/s over m/s
-    out["front"] = {"times": times, "x_front": x, "v_f_over_v_s": v}
-    out["source"] = summary.key
-    return out
+    fronts = {"paper": np.asarray(obs["front_x_m"], float) / a_p, "flow": np.asarray(summary.flow_front_x, float)}
+    positions = {int(k): summary.positions[i] for i, k in enumerate(summary.frames)}
+    return FrameSet(times, positions, summary.radii, summary.manifest.setup.plane, fronts, (times, a_p, summary.params.v_s))
+
+
+def measure_summary(summary: RunSummary, readings: Sequence[Readings] = (DEFAULT,)) -> RunMeasurements:
+    """One replica measured under each of ``readings`` (:func:`~powdercloud.analysis.series.measure_run`
+    of :func:`summary_frames`)."""
+    return measure_run(summary_frames(summary), readings)
 
 
 @dataclass
@@ -61,6 +70,8 @@ class Case:
         What the case is.
     summaries : list of RunSummary
         Its replicas, by key.
+    measures : list of RunMeasurements
+        Each replica's measurements (:func:`measure_cases`), in the order of ``summaries``.
     """
 
     name: str
@@ -69,7 +80,7 @@ class Case:
     kernel: str
     integrator: str
     summaries: list[RunSummary] = field(default_factory=list)
-    _measured: dict = field(default_factory=dict, repr=False)
+    measures: list[RunMeasurements] = field(default_factory=list, repr=False)
 
     @property
     def n(self) -> int:
@@ -78,19 +89,41 @@ class Case:
 
     @property
     def paper(self) -> bool:
-        """Whether it is one of the paper's cases: its kernel and the default integrator."""
-        return self.kernel == "paper" and self.integrator == DEFAULT_INTEGRATOR
+        """Whether it is one of the paper's cases: its kernel and the default integrator and options
+        (and the set-up's default reading)."""
+        cfg = self.summaries[0].manifest.config if self.summaries else None
+        default_shape = cfg is None or (cfg.setup.reading == "half" and cfg.setup.aspect == "front")
+        plain = cfg is None or not cfg.run.integrator_options
+        return self.kernel == "paper" and self.integrator == DEFAULT_INTEGRATOR and default_shape and plain
 
     @property
     def label(self) -> str:
-        return (f"{self.setup}, {self.a_p_mm:g} mm" + ("" if self.kernel == "paper" else f", kernel {self.kernel}")
-                + ("" if self.integrator == DEFAULT_INTEGRATOR else f", integrator {self.integrator}"))
+        return f"{self.setup}, {self.a_p_mm:g} mm" + "".join(f", {part.replace('-', ' ', 1)}" for part in self.name.split("mm-", 1)[1:])
 
-    def measured(self, readings: Readings = DEFAULT) -> list[dict]:
-        """Each replica's measurements under ``readings`` (:func:`measure_summary`; computed once)."""
-        if readings not in self._measured:
-            self._measured[readings] = [measure_summary(s, readings) for s in self.summaries]
-        return self._measured[readings]
+    @property
+    def replicas(self) -> list[int]:
+        """Each summary's replica index."""
+        return [replica_index(s) for s in self.summaries]
+
+    def measured(self, readings: Readings = DEFAULT) -> list[RunMeasures]:
+        """Each replica's measurements under ``readings``.
+
+        Raises
+        ------
+        RuntimeError
+            If the case has not been measured (:func:`measure_cases`).
+        KeyError
+            If it was not measured under ``readings``.
+        """
+        if len(self.measures) != len(self.summaries):
+            raise RuntimeError(f"case {self.name} has not been measured; call measure_cases first")
+        return [m.under(readings) for m in self.measures]
+
+    def subset(self, keep: Callable[[int], bool]) -> "Case":
+        """The replicas whose index passes ``keep`` (the discovery or the confirmation set), measured as here."""
+        rows = [k for k, r in enumerate(self.replicas) if keep(r)]
+        return replace(self, summaries=[self.summaries[k] for k in rows],
+                       measures=[self.measures[k] for k in rows] if self.measures else [])
 
 
 def group_cases(summaries: Sequence[RunSummary]) -> dict[str, Case]:
@@ -113,5 +146,5 @@ def group_cases(summaries: Sequence[RunSummary]) -> dict[str, Case]:
         cases.setdefault(s.case, Case(s.case, cfg.setup.name, float(cfg.physics.a_p_mm), cfg.run.kernel, cfg.run.integrator)).summaries.append(s)
     for case in cases.values():
         case.summaries.sort(key=lambda s: s.key)
-    order = lambda c: (not c.paper, c.kernel, c.integrator, facts.setup_order(c.setup), c.a_p_mm)  # noqa: E731
+    order = lambda c: (not c.paper, c.kernel, c.integrator, facts.setup_order(c.setup), c.a_p_mm, c.name)  # noqa: E731
     return {c.name: c for c in sorted(cases.values(), key=order)}

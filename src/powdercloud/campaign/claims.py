@@ -1,34 +1,50 @@
-"""The paper's claims, each tested as it is stated, and the checks that cannot fail, kept apart.
+"""The paper's claims, each tested as it is stated under every combination of the readings it depends
+on, and the checks that cannot fail, kept apart.
 
 A :class:`Claim` names a statement of the paper (its words, section and figure), the readings it
-depends on, and a small function that measures it on a :class:`~.cases.Case` under a
-:class:`~powdercloud.analysis.readings.Readings`: an :class:`Outcome` (our numbers with their 95 %
-bootstrap intervals over replicas, and a verdict of :mod:`powdercloud.analysis.verdicts`).
-:func:`evaluate` takes every claim under the default readings and under each other reading of the
-options it depends on (:func:`~powdercloud.analysis.readings.variants`), giving a :class:`Row`.
+depends on, and a small function that measures it on a :class:`~.cases.Case` under one
+:class:`~powdercloud.analysis.readings.Readings`: an :class:`Outcome`, made of :class:`Test` s (a
+statistic of our replicas with its 95 % interval, against what the paper states, with a stated
+tolerance).  :func:`evaluate` takes a claim under **every combination** of its readings
+(:func:`~powdercloud.analysis.readings.combinations`) and at the tolerance scaled by each of
+:data:`TOLERANCE_SCALES`, giving a :class:`Row`: agree or differ only where every combination says
+so, reading-dependent where they disagree, inconclusive where none decides.
 
-The tolerances are stated in each rule; they come from how the paper states a number (a range read
-off a figure: 15 %; "≈": 20 %, or 10 % for an angle and a head count quoted to a digit more), not
-from our results.  A check that cannot fail (γ is arithmetic; without drag each particle moves
-alone; at γ ≪ 1 the three sizes are nearly one dimensionless run) is a :class:`Check`: it is
-reported as consistent or not, never as agreement with the paper.
+Tolerances come from how the paper states a number (a range read off a figure: 15 %; "≈": 20 %; an
+angle or a count quoted to a digit more: 10 %), never from our results; each rule's verdict is also
+given at half and one and a half times its tolerance (robust to the tolerance or not).
+
+Chronology.  The readings and the rules were written in three steps, and only the last was written
+before the data that test it were seen.  (1) The readings ``aggregation``, ``min_head``, ``chain``,
+``speed_window``, ``front`` and ``sizes`` and the first rules were written with the 5-replica report
+in hand, then revised (this module) after the 20-replica discovery campaign had been seen.  (2) On
+2026-12-23, still after seeing the discovery replicas, the rules that could not fail were made able
+to (the rise arm, the no-drag check, the Gaussian rule's critical value and resampling, the "from
+above" arm of the approach to 60°), the fixed choices of the head detection became readings
+(``front_test``, ``merge_distance``, ``self_count``), and the robust φ_f(0) statistic (the median with
+the share of one-particle chains) was added.  (3) These rules and readings were then frozen
+(:mod:`.freeze`: a content hash and a git tag) before the confirmation replicas, 20 more per case with
+seeds disjoint from the first 20, were run; the report gives discovery, confirmation and pooled
+verdicts side by side.  The checks that cannot fail are apart, in :mod:`.checks`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy import stats
 
 from .. import facts
 from ..analysis import verdicts as V
-from ..analysis.readings import DEFAULT, Readings, variants
+from ..analysis.readings import DEFAULT, HEAD_OPTIONS, Readings, combinations
+from ..analysis.series import RunMeasures
+from ..analysis.stats import lilliefors_critical, pooled_normality
 from .cases import Case
 
-__all__ = ["Outcome", "Claim", "Row", "CLAIMS", "evaluate", "Check", "checks"]
+__all__ = ["Test", "Outcome", "Claim", "GridPoint", "Row", "CLAIMS", "TOLERANCE_SCALES", "evaluate", "grid_of", "replicas_needed"]
 
 RANGE_TOLERANCE = 0.15
 """Of a value read off one of the paper's curves (a range's ends)."""
@@ -36,15 +52,88 @@ APPROX_TOLERANCE = 0.20
 """Of a value the paper states as "≈"."""
 QUOTED_TOLERANCE = 0.10
 """Of an angle or a count the paper quotes (90°, 60°, heads ± std)."""
+RISE_MARGIN = 0.10
+""""Increases significantly" (§3.1): the peak at least this fraction above the earliest resolvable speed."""
+ONE_HEAD_TOLERANCE = 0.10
+""""A single head": one head at all but this share of the samples."""
+SKEW_TOLERANCE = 0.5
+""""Distributed symmetrically": a sample skewness within ± this."""
+GAUSS_LEVEL = 0.05
+""""Fitted well by a Gaussian": the distance to the fitted Gaussian below Lilliefors' critical value at this level."""
+TOLERANCE_SCALES = (0.5, 1.0, 1.5)
+"""Each rule's tolerance times these: a verdict robust to the tolerance is the same at all three."""
+
+KINDS = ("near", "at least", "at most", "more", "sign")
+"""How a :class:`Test` compares: ≈ target ± tol; ≥ target − tol; ≤ target + tol; > target + tol; the sign of target."""
+
+
+@dataclass(frozen=True)
+class Test:
+    """One comparison of a rule: our statistic against what the paper states.
+
+    Attributes
+    ----------
+    name : str
+        What the statistic is (``largest``, ``end``, ``rise``, ...).
+    estimate : Estimate
+        The statistic of the replicas and its interval.
+    kind : str
+        One of :data:`KINDS`.
+    target : float
+        The paper's value (for ``sign``: +1 rises, -1 falls).
+    tolerance : float
+        Scaled by the verdict's scale; 0 where the paper's words give none (``sign``, "more than").
+    """
+
+    name: str
+    estimate: V.Estimate
+    kind: str
+    target: float
+    tolerance: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"test kind {self.kind!r}: choose one of {', '.join(KINDS)}")
+
+    def edges(self, scale: float = 1.0) -> tuple[float, ...]:
+        """The bounds the interval is compared with."""
+        t = self.tolerance * scale
+        return {"near": (self.target - t, self.target + t), "at least": (self.target - t,), "at most": (self.target + t,),
+                "more": (self.target + t,), "sign": (0.0,)}[self.kind]
+
+    def verdict(self, scale: float = 1.0) -> str:
+        """agree, differ or inconclusive with the tolerance times ``scale``."""
+        e, t = self.estimate, self.tolerance * scale
+        if self.kind == "near":
+            return V.near(e, self.target, t)
+        if self.kind == "at least":
+            return V.at_least(e, self.target - t)
+        if self.kind == "at most":
+            return V.at_most(e, self.target + t)
+        if self.kind == "more":
+            return V.exceeds(e, self.target + t)
+        return V.has_sign(e, int(self.target))
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """A claim measured under one reading: our numbers in words, the verdict, and the estimates."""
+    """A claim measured under one reading: our numbers in words and the tests they make."""
 
     ours: str
-    verdict: str
-    estimates: dict = field(default_factory=dict)
+    tests: tuple[Test, ...]
+
+    def verdict(self, scale: float = 1.0) -> str:
+        """:func:`~powdercloud.analysis.verdicts.both` of the tests' verdicts."""
+        return V.both(*(t.verdict(scale) for t in self.tests))
+
+    @property
+    def estimates(self) -> dict[str, V.Estimate]:
+        return {t.name: t.estimate for t in self.tests}
+
+    @property
+    def scalable(self) -> bool:
+        """Whether any test has a tolerance to scale."""
+        return any(t.tolerance > 0 for t in self.tests)
 
 
 @dataclass(frozen=True)
@@ -60,7 +149,7 @@ class Claim:
     quantity, paper, rule : str
         What is compared, the paper's value and where it says it, the rule in words.
     readings : tuple of str
-        The reading options the measurement depends on.
+        The reading options the measurement depends on (every combination is measured).
     measure : callable
         ``measure(case, readings) -> Outcome``.
     """
@@ -75,8 +164,42 @@ class Claim:
 
 
 @dataclass(frozen=True)
+class GridPoint:
+    """A claim on one case under one combination of its readings."""
+
+    readings: dict
+    ours: str
+    verdict: str
+    by_scale: dict
+    estimates: dict
+
+
+@dataclass(frozen=True)
 class Row:
-    """A claim on one case: the outcome under the base readings and the verdict under each reading."""
+    """A claim on one case under every combination of its readings.
+
+    Attributes
+    ----------
+    key, case, quantity, paper, rule : str
+    n : int
+        Replicas.
+    ours : str
+        Our numbers under the base readings.
+    verdict : str
+        Across the combinations at the stated tolerance.
+    by_scale : dict
+        The verdict across the combinations at each of :data:`TOLERANCE_SCALES`.
+    tolerance : str
+        ``robust`` (the same verdict at every scale), ``not robust``, or ``none`` (no tolerance to scale).
+    counts : dict
+        Combinations per verdict at the stated tolerance.
+    grid : list of GridPoint
+        Every combination (the base readings first).
+    estimates : dict
+        The base readings' estimates.
+    needed : int or None
+        Replicas that would resolve the base readings' inconclusive tests (:func:`replicas_needed`).
+    """
 
     key: str
     case: str
@@ -86,87 +209,117 @@ class Row:
     n: int
     ours: str
     verdict: str
-    by_reading: dict
+    by_scale: dict
+    tolerance: str
+    counts: dict
+    grid: list
     estimates: dict
+    needed: int | None = None
 
 
 # ----------------------------------------------------------------------------- statistics of replicas
 
 
-def _curves(case: Case, readings: Readings) -> tuple[np.ndarray, np.ndarray]:
-    """Times [s] and every replica's v_f/v_s, shape (R, F), on the common frame grid."""
-    runs = case.measured(readings)
-    f = min(len(r["front"]["times"]) for r in runs)
-    return np.asarray(runs[0]["front"]["times"][:f], float), np.stack([np.asarray(r["front"]["v_f_over_v_s"][:f], float) for r in runs])
+def _quiet(f: Callable) -> Callable:
+    def wrapped(*args, **kwargs):
+        with warnings.catch_warnings():  # all-NaN slices: NaN, which the rules read as missing
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return f(*args, **kwargs)
+    return wrapped
 
 
-def _mean(curves: Sequence[np.ndarray]) -> np.ndarray:
-    return np.nanmean(np.stack(curves), axis=0)
+def _stack(rows: Sequence[np.ndarray]) -> np.ndarray:
+    """Replicas' series on their common length, shape (R, F)."""
+    f = min(len(r) for r in rows)
+    return np.stack([np.asarray(r[:f], dtype=np.float64) for r in rows])
 
 
-def _slope(t: np.ndarray, y: np.ndarray) -> float:
+def _pad(rows: Sequence[np.ndarray]) -> np.ndarray:
+    """Replicas' ragged samples padded with NaN, shape (R, max length)."""
+    out = np.full((len(rows), max([len(r) for r in rows] + [1])), np.nan)
+    for k, r in enumerate(rows):
+        out[k, : len(r)] = r
+    return out
+
+
+@_quiet
+def _mean(x: np.ndarray) -> np.ndarray:
+    """The mean over replicas of each draw: (D, R, ...) -> (D, ...)."""
+    return np.nanmean(x, axis=1)
+
+
+@_quiet
+def _slope(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least-squares slope of each row of ``y`` (D, K) against ``t`` (K,), NaN entries left out."""
     ok = np.isfinite(y)
-    return float(np.polyfit(t[ok], y[ok], 1)[0]) if ok.sum() >= 2 else math.nan
+    w = ok.sum(axis=-1)
+    tb = np.where(ok, t, 0.0).sum(axis=-1) / w
+    yb = np.where(ok, y, 0.0).sum(axis=-1) / w
+    dt = np.where(ok, t - tb[..., None], 0.0)
+    s = (dt * np.where(ok, y - yb[..., None], 0.0)).sum(axis=-1) / (dt**2).sum(axis=-1)
+    return np.where(w >= 2, s, np.nan)
 
 
-def _est(replicas: Sequence, statistic) -> V.Estimate:
-    return V.bootstrap(list(replicas), statistic)
+def _est(values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], scheme: str = "bootstrap") -> V.Estimate:
+    return V.resample(values, _quiet(statistic), scheme=scheme)
 
 
 def _late(values: np.ndarray, times: np.ndarray, after: float = 0.25) -> np.ndarray:
-    return values[times >= after * times[-1]]
+    return values[..., times >= after * times[-1]]
+
+
+def _runs(case: Case, readings: Readings) -> list[RunMeasures]:
+    return case.measured(readings)
 
 
 # ----------------------------------------------------------------------------- the front speed
+
+
+def _speeds(case: Case, readings: Readings) -> tuple[np.ndarray, list[RunMeasures]]:
+    runs = _runs(case, readings)
+    return _stack([r.front.v_f_over_v_s for r in runs]), runs
 
 
 def _speed_range(paper_key: str) -> Callable[[Case, Readings], Outcome]:
     lo, hi = facts.REPORTED[paper_key].value
 
     def measure(case: Case, readings: Readings) -> Outcome:
-        t, v = _curves(case, readings)
-        reps = list(v)
-        top = _est(reps, lambda c: float(np.nanmax(_mean(c)[1:])))
-        end = _est(reps, lambda c: float(np.nanmean(_mean(c)[-5:])))
-        verdict = V.both(V.near(top, hi, RANGE_TOLERANCE * hi), V.near(end, lo, RANGE_TOLERANCE * lo))
-        return Outcome(f"largest {top.text()}, end {end.text()}", verdict, {"largest": top, "end": end})
+        v, _ = _speeds(case, readings)
+        top = _est(v, lambda x: np.nanmax(_mean(x)[:, 1:], axis=1))
+        end = _est(v, lambda x: np.nanmean(_mean(x)[:, -5:], axis=1))
+        return Outcome(f"largest {top.text()}, end {end.text()}",
+                       (Test("largest", top, "near", hi, RANGE_TOLERANCE * hi), Test("end", end, "near", lo, RANGE_TOLERANCE * lo)))
 
     return measure
 
 
 def _rise_then_fall(case: Case, readings: Readings) -> Outcome:
-    t, v = _curves(case, readings)
-    reps = list(v)
-    half = len(t) // 2
-    rise = _est(reps, lambda c: float(np.nanmax(_mean(c)[1:half]) - _mean(c)[1]))
-    fall = _est(reps, lambda c: float(np.nanmean(_mean(c)[-5:]) - np.nanmax(_mean(c)[1:half])))
-    verdict = V.both(V.has_sign(rise, +1), V.has_sign(fall, -1))
-    return Outcome(f"rise {rise.text()}, then fall {fall.text()} (v_s)", verdict, {"rise": rise, "fall": fall})
+    v, runs = _speeds(case, readings)
+    e, half = runs[0].front.half_window, v.shape[1] // 2  # frame e: the earliest centred difference, all after t = 0
+    rise = _est(v, lambda x: np.nanmax(_mean(x)[:, e:half], axis=1) / _mean(x)[:, e])
+    fall = _est(v, lambda x: np.nanmean(_mean(x)[:, -5:], axis=1) - np.nanmax(_mean(x)[:, e:half], axis=1))
+    return Outcome(f"peak {rise.text()} × the speed at frame {e}, then fall {fall.text()} (v_s)",
+                   (Test("rise", rise, "more", 1.0, RISE_MARGIN), Test("fall", fall, "sign", -1)))
 
 
 def _slow_then_fast(case: Case, readings: Readings) -> Outcome:
-    t, v = _curves(case, readings)
-    half = len(t) // 2
-    tm = t * 1e3
-    early = _est(list(v), lambda c: _slope(tm[1:half], _mean(c)[1:half]))
-    change = _est(list(v), lambda c: _slope(tm[half:], _mean(c)[half:]) - _slope(tm[1:half], _mean(c)[1:half]))
-    verdict = V.both(V.has_sign(early, -1), V.has_sign(change, -1))
-    return Outcome(f"slope {early.text()} per ms in the first half, {change.text()} steeper in the second", verdict,
-                   {"early_slope": early, "steepening": change})
+    v, runs = _speeds(case, readings)
+    half = v.shape[1] // 2
+    tm = runs[0].front.times[: v.shape[1]] * 1e3
+    early = _est(v, lambda x: _slope(tm[1:half], _mean(x)[:, 1:half]))
+    change = _est(v, lambda x: _slope(tm[half:], _mean(x)[:, half:]) - _slope(tm[1:half], _mean(x)[:, 1:half]))
+    return Outcome(f"slope {early.text()} per ms in the first half, {change.text()} steeper in the second",
+                   (Test("early_slope", early, "sign", -1), Test("steepening", change, "sign", -1)))
 
 
 def _spread(after: float, bound: float) -> Callable[[Case, Readings], Outcome]:
     def measure(case: Case, readings: Readings) -> Outcome:
-        t, v = _curves(case, readings)
+        v, runs = _speeds(case, readings)
+        t = runs[0].front.times[: v.shape[1]]
         keep = t >= after * t[-1]
         keep[0] = False
-
-        def rel(c):
-            s = np.stack(c)[:, keep]
-            return float(np.nanmean(np.nanstd(s, axis=0, ddof=1) / np.abs(np.nanmean(s, axis=0))))
-
-        e = _est(list(v), rel)
-        return Outcome(f"std/mean {e.text()}", V.within(e, 0.0, bound), {"std_over_mean": e})
+        e = _est(v[:, keep], lambda x: np.nanmean(np.nanstd(x, axis=1, ddof=1) / np.abs(np.nanmean(x, axis=1)), axis=1))
+        return Outcome(f"std/mean {e.text()}", (Test("std_over_mean", e, "at most", 0.0, bound),))
 
     return measure
 
@@ -174,197 +327,186 @@ def _spread(after: float, bound: float) -> Callable[[Case, Readings], Outcome]:
 # ----------------------------------------------------------------------------- heads in the plane of the slope
 
 
-def _heads(case: Case, readings: Readings) -> list[dict]:
-    return [r["heads"] for r in case.measured(readings)]
-
-
 def _one_head(case: Case, readings: Readings) -> Outcome:
-    share = _est([np.mean(np.asarray(h["count"]) == 1) for h in _heads(case, readings)], np.mean)
-    return Outcome(f"one head at {share.text()} of the samples", V.within(share, 0.9, 1.0), {"share": share})
+    share = _est(np.array([np.mean(r.heads.count == 1) for r in _runs(case, readings)]), _mean)
+    return Outcome(f"one head at {share.text()} of the samples", (Test("share", share, "at least", 1.0, ONE_HEAD_TOLERANCE),))
 
 
 def _aspect(case: Case, readings: Readings) -> Outcome:
-    runs = case.measured(readings)
-    per = [float(np.nanmean(_late(np.asarray(r["heads"]["aspect"], float), np.asarray(r["samples"]["times"])))) for r in runs]
+    runs = _runs(case, readings)
+    per = np.array([np.nanmean(_late(r.heads.aspect, r.sample_times)) if np.isfinite(_late(r.heads.aspect, r.sample_times)).any()
+                    else np.nan for r in runs])
+    slopes = np.array([_slope(r.sample_times / r.sample_times[-1], r.heads.aspect[None])[0] for r in runs])
     wl = facts.REPORTED["circle_w_h_over_l_h"].value
-    e = _est(per, np.nanmean)
-    drift = _est([_slope(np.asarray(r["samples"]["times"]) / r["samples"]["times"][-1], np.asarray(r["heads"]["aspect"], float))
-                  for r in runs], lambda d: 0.75 * float(np.nanmean(d)))
-    verdict = V.both(V.near(e, wl, APPROX_TOLERANCE * wl), V.near(drift, 0.0, APPROX_TOLERANCE * wl))
-    return Outcome(f"{e.text()} after the first quarter, change over the rest {drift.text()}", verdict, {"w_over_l": e, "change": drift})
+    e = _est(per, _mean)
+    drift = _est(slopes, lambda x: 0.75 * _mean(x))
+    return Outcome(f"{e.text()} after the first quarter, change over the rest {drift.text()}",
+                   (Test("w_over_l", e, "near", wl, APPROX_TOLERANCE * wl), Test("change", drift, "near", 0.0, APPROX_TOLERANCE * wl)))
 
 
 def _shrinks(case: Case, readings: Readings) -> Outcome:
-    runs = case.measured(readings)
-    t = np.asarray(runs[0]["samples"]["times"]) * 1e3
+    runs = _runs(case, readings)
+    t = runs[0].sample_times * 1e3
     half = len(t) // 2
-    w = [np.asarray(r["heads"]["w_h"], float) for r in runs]
-    l_ = [np.asarray(r["heads"]["l_h"], float) for r in runs]
-    sw = _est(w, lambda c: _slope(t, _mean(c)))
-    sl = _est(l_, lambda c: _slope(t, _mean(c)))
-    early = _est(w, lambda c: _slope(t[:half], _mean(c)[:half]) - _slope(t[half:], _mean(c)[half:]))
-    verdict = V.both(V.has_sign(sw, -1), V.has_sign(sl, -1), V.has_sign(early, -1))
-    return Outcome(f"dw_h/dt {sw.text()}, dl_h/dt {sl.text()} a_p/ms; first half steeper by {early.text()}", verdict,
-                   {"w_slope": sw, "l_slope": sl, "early_steeper": early})
+    w, l_ = _stack([r.heads.w_h for r in runs]), _stack([r.heads.l_h for r in runs])
+    sw = _est(w, lambda x: _slope(t, _mean(x)))
+    sl = _est(l_, lambda x: _slope(t, _mean(x)))
+    early = _est(w, lambda x: _slope(t[:half], _mean(x)[:, :half]) - _slope(t[half:], _mean(x)[:, half:]))
+    return Outcome(f"dw_h/dt {sw.text()}, dl_h/dt {sl.text()} a_p/ms; first half steeper by {early.text()}",
+                   (Test("w_slope", sw, "sign", -1), Test("l_slope", sl, "sign", -1), Test("early_steeper", early, "sign", -1)))
 
 
 def _head_count(case: Case, readings: Readings) -> Outcome:
-    pm, ps = facts.REPORTED["rectangle_head_count"].at(case.a_p_mm) or (math.nan, math.nan)
-    e = _est([r["final_heads"]["count"] for r in case.measured(readings)], np.mean)
-    return Outcome(f"{e.text()} heads", V.near(e, pm, QUOTED_TOLERANCE * pm), {"count": e})
-
-
-def _widths(case: Case, readings: Readings) -> list[np.ndarray]:
-    return [np.asarray(r["final_heads"]["w_h"], float) for r in case.measured(readings)]
+    pm, _ = facts.REPORTED["rectangle_head_count"].at(case.a_p_mm) or (math.nan, math.nan)
+    e = _est(np.array([float(r.final_heads.count) for r in _runs(case, readings)]), _mean)
+    return Outcome(f"{e.text()} heads", (Test("count", e, "near", pm, QUOTED_TOLERANCE * pm),))
 
 
 def _gaussian(case: Case, readings: Readings) -> Outcome:
-    ws = _widths(case, readings)
+    widths = [r.final_heads.w_h[np.isfinite(r.final_heads.w_h)] for r in _runs(case, readings)]
+    sizes = np.array([len(w) for w in widths], dtype=np.float64)
 
-    def pooled(c):
-        w = np.concatenate(c)
-        return w[np.isfinite(w)]
+    def normality(picked: np.ndarray) -> np.ndarray:  # (D, R', 1) replica indices -> (D, 2)
+        idx = picked[..., 0].astype(np.int64)
+        m = np.zeros((len(idx), len(widths)))
+        np.add.at(m, (np.repeat(np.arange(len(idx)), idx.shape[1]), idx.ravel()), 1.0)
+        out = pooled_normality(widths, m)
+        out[:, 1] /= lilliefors_critical(m @ sizes, GAUSS_LEVEL)  # the distance over the critical value at the pool's size
+        return out
 
-    skew = _est(ws, lambda c: float(stats.skew(pooled(c))) if len(pooled(c)) >= 3 else math.nan)
-    ks = _est(ws, lambda c: float(stats.kstest(pooled(c), "norm", args=(pooled(c).mean(), pooled(c).std(ddof=1))).statistic)
-              if len(pooled(c)) >= 3 else math.nan)
-    verdict = V.both(V.near(skew, 0.0, 0.5), V.within(ks, 0.0, 0.1))
-    return Outcome(f"skewness {skew.text()}, distance to the fitted Gaussian {ks.text()} ({len(pooled(ws))} heads)", verdict,
-                   {"skewness": skew, "ks_distance": ks})
+    skew, ratio = _est(np.arange(len(widths), dtype=np.float64)[:, None], normality, scheme="half")
+    n = int(sizes.sum())
+    return Outcome(f"skewness {skew.text()}, distance to the fitted Gaussian over Lilliefors' 5 % value {ratio.text()} ({n} heads)",
+                   (Test("skewness", skew, "near", 0.0, SKEW_TOLERANCE), Test("lilliefors_ratio", ratio, "at most", 1.0)))
 
 
 # ----------------------------------------------------------------------------- the cross-section
 
 
-def _angles(case: Case, readings: Readings) -> list[np.ndarray]:
-    return [np.asarray(r["angle"]["phi_f"], float) for r in case.measured(readings)]
+def _angles(case: Case, readings: Readings) -> tuple[np.ndarray, list[RunMeasures]]:
+    runs = _runs(case, readings)
+    return _stack([r.angle.phi_f for r in runs]), runs
 
 
 def _phi_start(case: Case, readings: Readings) -> Outcome:
     p0 = facts.REPORTED["triangle_phi_f_start_deg"].value
-    e = _est([a[0] for a in _angles(case, readings)], np.nanmean)
-    return Outcome(f"{e.text()}°", V.near(e, p0, QUOTED_TOLERANCE * p0), {"phi_0": e})
+    a, _ = _angles(case, readings)
+    e = _est(a[:, 0], _mean)
+    return Outcome(f"{e.text()}°", (Test("phi_0", e, "near", p0, QUOTED_TOLERANCE * p0),))
+
+
+def _phi_start_median(case: Case, readings: Readings) -> Outcome:
+    p0 = facts.REPORTED["triangle_phi_f_start_deg"].value
+    a, runs = _angles(case, readings)
+    single = np.mean([r.angle.chain_length[0] <= 1 for r in runs])
+    e = _est(a[:, 0], _quiet(lambda x: np.nanmedian(x, axis=1)))
+    return Outcome(f"median {e.text()}° ({single:.0%} of the replicas have a one-particle chain, no angle)",
+                   (Test("phi_0_median", e, "near", p0, QUOTED_TOLERANCE * p0),))
 
 
 def _phi_end(case: Case, readings: Readings) -> Outcome:
     p1 = facts.REPORTED["triangle_phi_f_end_deg"].value
-    a = _angles(case, readings)
-    t = np.asarray(case.measured(readings)[0]["angle"]["times"]) * 1e3
-    late = _est(a, lambda c: float(np.nanmean(_mean(c)[-4:])))
-    slope = _est(a, lambda c: _slope(t[1:], _mean(c)[1:]))
-    verdict = V.both(V.near(late, p1, QUOTED_TOLERANCE * p1), V.has_sign(slope, -1))
-    return Outcome(f"{late.text()}° over the last 4 samples, slope {slope.text()} °/ms", verdict, {"phi_late": late, "slope": slope})
+    a, _ = _angles(case, readings)
+    late = _est(a, lambda x: np.nanmean(_mean(x)[:, -4:], axis=1))
+    approach = _est(a, lambda x: np.nanmean(_mean(x)[:, -4:], axis=1) - _mean(x)[:, 0])
+    return Outcome(f"{late.text()}° over the last 4 samples, {approach.text()}° from t = 0",
+                   (Test("phi_late", late, "near", p1, QUOTED_TOLERANCE * p1), Test("from_above", approach, "sign", -1)))
 
 
 def _phi_spread(case: Case, readings: Readings) -> Outcome:
-    a = _angles(case, readings)
-    change = _est(a, lambda c: float(np.nanmean(np.nanstd(np.stack(c)[:, -5:], axis=0, ddof=1))
-                                    - np.nanmean(np.nanstd(np.stack(c)[:, 1:6], axis=0, ddof=1))))
-    return Outcome(f"std over the last 5 samples minus the first 5: {change.text()}°", V.has_sign(change, -1), {"std_change": change})
+    a, _ = _angles(case, readings)
+    change = _est(a, lambda x: np.nanmean(np.nanstd(x[:, :, -5:], axis=1, ddof=1), axis=1)
+                  - np.nanmean(np.nanstd(x[:, :, 1:6], axis=1, ddof=1), axis=1))
+    return Outcome(f"std over the last 5 samples minus the first 5: {change.text()}°", (Test("std_change", change, "sign", -1),))
 
 
 def _head_tail(case: Case, readings: Readings) -> Outcome:
     least = facts.REPORTED["triangle_thickness_ratio"].value
-    runs = case.measured(readings)
-    per = [float(np.nanmean(_late(np.asarray(r["thickness"]["ratio"], float), np.asarray(r["samples"]["times"])))) for r in runs]
-    e = _est(per, np.nanmean)
-    return Outcome(f"head / tail thickness {e.text()} after the first quarter", V.exceeds(e, least), {"ratio": e})
+    per = np.array([np.nanmean(_late(r.thickness.ratio, r.sample_times)) for r in _runs(case, readings)])
+    e = _est(per, _mean)
+    return Outcome(f"head / tail thickness {e.text()} after the first quarter", (Test("ratio", e, "more", least),))
 
 
-HEADS = ("aggregation", "min_head")
+HEADS = HEAD_OPTIONS
+SIZED = (*HEAD_OPTIONS, "sizes")
+SPEED = ("speed_window",)
+SECTION_SPEED = ("speed_window", "front")
 CLAIMS: tuple[Claim, ...] = (
     Claim("circle-vf-range", "circle", "v_f/v_s ranges from 30 to 70", "30–70 (§3.1, Fig. 5a)",
-          f"largest of the mean curve ≈ 70 and its end (last 5 frames) ≈ 30, each ± {RANGE_TOLERANCE:.0%}", ("speed_window",),
+          f"largest of the mean curve ≈ 70 and its end (last 5 frames) ≈ 30, each ± {RANGE_TOLERANCE:.0%}", SPEED,
           _speed_range("circle_v_f_over_v_s")),
-    Claim("circle-vf-trend", "circle", "v_f/v_s rises early, then falls", "rises, then decreases gradually (§3.1)",
-          "the mean curve's peak over the first half above its first frame, its end below that peak", ("speed_window",), _rise_then_fall),
+    Claim("circle-vf-trend", "circle", "v_f/v_s rises early, then falls", "increases significantly early, then decreases gradually (§3.1)",
+          f"the mean curve's peak over the first half more than {RISE_MARGIN:.0%} above its speed at the earliest centred difference "
+          "(the frame one half-window after t = 0), and its end below that peak", SPEED, _rise_then_fall),
     Claim("circle-vf-spread", "circle", "spread of v_f/v_s across replicas", "small against the mean (§3.1)",
-          "std / mean across replicas, averaged over the frames, below 0.1", ("speed_window",), _spread(0.0, 0.1)),
+          "std / mean across replicas, averaged over the frames, below 0.1", SPEED, _spread(0.0, 0.1)),
     Claim("circle-one-head", "circle", "one crescent head", "a single head (§3.1, Fig. 4)",
-          "one head at 90 % of the 20 sample times or more", HEADS, _one_head),
+          f"one head at {1 - ONE_HEAD_TOLERANCE:.0%} of the 20 sample times or more", HEADS, _one_head),
     Claim("circle-w-over-l", "circle", "w_h/l_h while the head shrinks", "= 4, maintained except early (§4.2, Fig. 9a)",
-          f"mean after the first quarter ≈ 4 and its change over the rest ≈ 0, each ± {APPROX_TOLERANCE:.0%} of 4", (*HEADS, "sizes"),
-          _aspect),
+          f"mean after the first quarter ≈ 4 and its change over the rest ≈ 0, each ± {APPROX_TOLERANCE:.0%} of 4", SIZED, _aspect),
     Claim("circle-shrinks", "circle", "w_h and l_h shrink, fastest early", "both decrease, the rate high early (§4.2, Fig. 9a)",
-          "slopes of the mean w_h and l_h below 0, and w_h's slope steeper in the first half", (*HEADS, "sizes"), _shrinks),
+          "slopes of the mean w_h and l_h below 0, and w_h's slope steeper in the first half", SIZED, _shrinks),
     Claim("rectangle-vf-range", "rectangle", "v_f/v_s ranges from 20 to 28", "20–28 (§3.2, Fig. 6d)",
-          f"largest of the mean curve ≈ 28 and its end ≈ 20, each ± {RANGE_TOLERANCE:.0%}", ("speed_window",),
-          _speed_range("rectangle_v_f_over_v_s")),
+          f"largest of the mean curve ≈ 28 and its end ≈ 20, each ± {RANGE_TOLERANCE:.0%}", SPEED, _speed_range("rectangle_v_f_over_v_s")),
     Claim("rectangle-vf-trend", "rectangle", "v_f/v_s falls slowly, then faster", "decreases gradually, then faster (§3.2)",
-          "slope of the mean curve below 0 in the first half, and steeper in the second", ("speed_window",), _slow_then_fast),
+          "slope of the mean curve below 0 in the first half, and steeper in the second", SPEED, _slow_then_fast),
     Claim("rectangle-heads", "rectangle", "heads at t_end", "17.20 ± 1.69, 13.95 ± 1.94, 14.85 ± 1.35 (§4.2)",
           f"mean count ≈ the paper's ± {QUOTED_TOLERANCE:.0%}", HEADS, _head_count),
     Claim("rectangle-gauss", "rectangle", "w_h distribution", "symmetric, fitted well by a Gaussian (§4.2, Fig. 9b)",
-          "skewness of the pooled widths ≈ 0 ± 0.5, and their Kolmogorov distance to the fitted Gaussian below 0.1",
-          (*HEADS, "sizes"), _gaussian),
-    Claim("triangle-vf-trend", "triangle", "v_f/v_s rises, then falls", "rises with the cluster, then decreases (§3.3, Fig. 7d)",
-          "the mean curve's peak over the first half above its first frame, its end below that peak", ("speed_window", "front"),
-          _rise_then_fall),
+          f"skewness of the pooled widths ≈ 0 ± {SKEW_TOLERANCE}, and their Kolmogorov distance to the fitted Gaussian below "
+          f"Lilliefors' {GAUSS_LEVEL:.0%} critical value at the pooled size; intervals by half-samples of replicas (no width repeated)",
+          SIZED, _gaussian),
+    Claim("triangle-vf-trend", "triangle", "v_f/v_s rises, then falls", "increases significantly with the cluster, then decreases (§3.3, Fig. 7d)",
+          f"the mean curve's peak over the first half more than {RISE_MARGIN:.0%} above its speed at the earliest centred difference, "
+          "and its end below that peak", SECTION_SPEED, _rise_then_fall),
     Claim("triangle-vf-spread", "triangle", "spread of v_f/v_s after the head forms", "negligibly small (§3.3)",
-          "std / mean across replicas after the first quarter below 0.05", ("speed_window", "front"), _spread(0.25, 0.05)),
+          "std / mean across replicas after the first quarter below 0.05", SECTION_SPEED, _spread(0.25, 0.05)),
     Claim("triangle-head-tail", "triangle", "head thicker than twice the tail", "more than twice (§3.3, Fig. 7b)",
-          "head / tail thickness after the first quarter above 2", (), _head_tail),
-    Claim("triangle-phi-start", "triangle", "φ_f at t = 0", "≈ 90° (§4.3)", f"≈ 90° ± {QUOTED_TOLERANCE:.0%}", ("chain",), _phi_start),
-    Claim("triangle-phi-end", "triangle", "φ_f approaches 60° from above", "→ 60° (§4.3, Fig. 10c)",
-          f"mean of the last 4 samples ≈ 60° ± {QUOTED_TOLERANCE:.0%}, and its slope below 0", ("chain",), _phi_end),
+          "head / tail thickness after the first quarter above 2 (the paper's bound; it cannot discriminate: ours is about 10)", (),
+          _head_tail),
+    Claim("triangle-phi-start", "triangle", "φ_f at t = 0 (mean)", "≈ 90° (§4.3)", f"mean over replicas ≈ 90° ± {QUOTED_TOLERANCE:.0%}",
+          ("chain",), _phi_start),
+    Claim("triangle-phi-start-median", "triangle", "φ_f at t = 0 (median)", "≈ 90° (§4.3)",
+          f"median over replicas ≈ 90° ± {QUOTED_TOLERANCE:.0%}, robust to the outlying initial chains (pre-registered before the "
+          "confirmation runs)", ("chain",), _phi_start_median),
+    Claim("triangle-phi-end", "triangle", "φ_f approaches 60° from above", "→ 60° from a larger angle (§4.3, Fig. 10c)",
+          f"mean of the last 4 samples ≈ 60° ± {QUOTED_TOLERANCE:.0%}, and below the mean at t = 0", ("chain",), _phi_end),
     Claim("triangle-phi-spread", "triangle", "the spread of φ_f decreases", "decreases with time (§4.3)",
           "std across replicas over the last 5 samples minus that over the first 5, below 0", ("chain",), _phi_spread),
 )
 """Every claim of the paper the report tests."""
 
 
+def replicas_needed(outcome: Outcome, n: int) -> int | None:
+    """Replicas that would make the inconclusive tests of ``outcome`` decide, if the interval narrows
+    as 1/√R about the same estimate: n (half-width / distance to the nearest edge)²; None if none is
+    inconclusive or an estimate sits on an edge."""
+    worst = 0.0
+    for t in outcome.tests:
+        e = t.estimate
+        if t.verdict() != V.INCONCLUSIVE or not e.finite:
+            continue
+        gap = min(abs(e.value - edge) for edge in t.edges())
+        if gap == 0:
+            return None
+        worst = max(worst, (0.5 * (e.high - e.low) / gap) ** 2)
+    return math.ceil(n * worst) if worst > 0 else None
+
+
 def evaluate(claim: Claim, case: Case, base: Readings = DEFAULT) -> Row:
-    """``claim`` on ``case`` under ``base`` and under each other reading of the options it depends on."""
-    outcomes = {r.label: claim.measure(case, r) for r in variants(claim.readings, base)}
-    first = outcomes[base.label]
-    by_reading = {label: o.verdict for label, o in outcomes.items()}
+    """``claim`` on ``case`` under every combination of its readings (``base`` first) and at every tolerance scale."""
+    outcomes = {r: claim.measure(case, r) for r in combinations(claim.readings, base)}
+    first = outcomes[base]
+    grid = [GridPoint(r.changed(), o.ours, o.verdict(), {s: o.verdict(s) for s in TOLERANCE_SCALES},
+                      {k: vars(e) for k, e in o.estimates.items()}) for r, o in outcomes.items()]
+    by_scale = {s: V.across_readings({k: o.verdict(s) for k, o in outcomes.items()}) for s in TOLERANCE_SCALES}
+    counts = {v: sum(p.verdict == v for p in grid) for v in V.VERDICTS if any(p.verdict == v for p in grid)}
+    tolerance = "none" if not first.scalable else ("robust" if len(set(by_scale.values())) == 1 else "not robust")
     return Row(f"{claim.key}-{case.a_p_mm:g}", case.name, f"{claim.quantity} ({case.a_p_mm:g} mm)", claim.paper, claim.rule, case.n,
-               first.ours, V.across_readings(by_reading), by_reading, {k: vars(e) for k, e in first.estimates.items()})
+               first.ours, by_scale[1.0], by_scale, tolerance, counts, grid, {k: vars(e) for k, e in first.estimates.items()},
+               replicas_needed(first, case.n))
 
 
-# ----------------------------------------------------------------------------- checks that cannot fail
-
-
-@dataclass(frozen=True)
-class Check:
-    """A consistency check: something that holds by construction, measured to show that it does."""
-
-    key: str
-    what: str
-    value: str
-    consistent: bool
-    why: str
-
-
-def _gyration_change(case: Case) -> float:
-    def g(p):
-        d = p - p.mean(axis=0)
-        return float(np.sqrt(np.trace(d.T @ d) / len(d)))
-
-    return float(np.mean([abs(g(s.positions[-1]) / g(s.positions[0]) - 1) for s in case.summaries]))
-
-
-def checks(cases: dict[str, Case]) -> list[Check]:
-    """The consistency checks the cases allow."""
-    out: list[Check] = []
-    for c in cases.values():
-        if c.paper and c.setup == "circle":
-            gamma = c.summaries[0].params.gamma
-            paper = facts.REPORTED["gamma"].at(c.a_p_mm)
-            if paper is not None:
-                out.append(Check(f"gamma-{c.a_p_mm:g}", f"γ (Eq. 11), a_p = {c.a_p_mm:g} mm", f"{gamma:.3g} (paper {paper:.2g})",
-                                 abs(gamma / paper - 1) < 0.05, "arithmetic of the parameters"))
-        if c.kernel == "none":
-            change = _gyration_change(c)
-            out.append(Check(f"{c.setup}-no-drag", f"{c.setup} without drag: the initial pattern is kept",
-                             f"radius of gyration changes {100 * change:.1f} %", change < 0.05 or c.setup == "triangle",
-                             "without drag each particle moves alone at v_s (the triangle settles under gravity onto the slope)"))
-    rect = [c for c in cases.values() if c.paper and c.setup == "rectangle"]
-    if len(rect) >= 2:
-        means = {c.a_p_mm: float(np.nanmean(np.concatenate([np.asarray(r["final_heads"]["w_h"], float) for r in c.measured()])))
-                 for c in rect}
-        spread = float(np.ptp(list(means.values())) / np.mean(list(means.values())))
-        out.append(Check("rectangle-width-prop", "w_h ∝ a_p (Fig. 9c)", "w_h/a_p = " + ", ".join(f"{v:.1f}" for v in means.values())
-                         + f" at a_p = {', '.join(f'{a:g}' for a in means)} mm", spread < 0.2,
-                         "at γ ≪ 1 the three sizes are nearly one dimensionless run, so w_h/a_p barely depends on a_p"))
-    return out
+def grid_of(setup: str, base: Readings = DEFAULT) -> list[Readings]:
+    """Every reading the claims about ``setup`` are measured under (``base`` first)."""
+    return list(dict.fromkeys([base, *(r for c in CLAIMS if c.setup == setup for r in combinations(c.readings, base))]))

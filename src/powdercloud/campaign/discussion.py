@@ -1,30 +1,38 @@
-"""What the report adds to the paper's claims: does the integrator shape the head, and what the
-model's numbers mean physically.
+"""What the report adds to the paper's claims: does the method shape the head (explicit Euler, half
+the step), what the set-ups' other readings change, and what the model's numbers mean physically.
 
-:func:`integrator_effect` compares explicit Euler at its stable step with the default integrator on
-the same packings (the campaign runs replicas 0–4 of the rectangle and the triangle at 5 mm both
-ways): per quantity, each method's mean with its interval and their paired difference (Euler minus
-the default, over the replicas both ran) with its bootstrap interval.  :func:`physical_meaning` puts
-the model's speeds back into SI and sets them against the Stokes drag the model assumes.
+:func:`paired_effect` compares a case run another way with the default on the same packings (the
+campaign runs replicas 0–4 of the rectangle and the triangle at 5 mm with explicit Euler, and
+replicas 0–9 with half the displacement bound of the default integrator): per quantity, each
+method's mean with its interval and their paired difference (other minus default, over the replicas
+both ran) with its bootstrap interval.  :func:`step_verdicts` asks whether the other method changes
+a verdict: the claims of :data:`STEP_CLAIMS` on the same replicas under each.  :func:`setup_reading`
+sets a set-up's other reading (the rectangle's full width, the triangle's base; their own packings)
+against the default's replicas.  :func:`physical_meaning` puts the model's speeds back into SI and
+sets them against the Stokes drag and the overdamping the model assumes (:mod:`powdercloud.regime`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from ..analysis import verdicts as V
 from ..analysis.readings import DEFAULT, Readings
+from ..analysis.series import RunMeasures
+from ..regime import SOUND_SPEED_AIR, regime, response_time
 from .cases import Case
+from .claims import CLAIMS, evaluate
 
-__all__ = ["Difference", "integrator_effect", "Meaning", "physical_meaning"]
+__all__ = ["Difference", "paired_effect", "STEP_CLAIMS", "StepVerdict", "step_verdicts", "setup_reading", "Meaning", "physical_meaning"]
 
 
 @dataclass(frozen=True)
 class Difference:
-    """One quantity under two integrators on the same packings."""
+    """One quantity under two methods (or readings) of a case."""
 
     case: str
     quantity: str
@@ -35,43 +43,88 @@ class Difference:
 
     @property
     def resolved(self) -> bool:
-        """Whether the paired difference's interval excludes 0."""
+        """Whether the difference's interval excludes 0."""
         return V.has_sign(self.difference, +1) == V.AGREE or V.has_sign(self.difference, -1) == V.AGREE
 
 
-def _late_mean(values, times, after: float = 0.75) -> float:
+def _late_mean(values: np.ndarray, times: np.ndarray, after: float = 0.75) -> float:
     v, t = np.asarray(values, float), np.asarray(times, float)
-    return float(np.nanmean(v[t >= after * t[-1]]))
+    late = v[t >= after * t[-1]]
+    return float(np.nanmean(late)) if np.isfinite(late).any() else math.nan
 
 
-QUANTITIES = {
+QUANTITIES: dict[str, dict[str, Callable[[RunMeasures], float]]] = {
     "rectangle": {
-        "heads at t_end": lambda r: float(r["final_heads"]["count"]),
-        "mean w_h at t_end [a_p]": lambda r: float(np.nanmean(r["final_heads"]["w_h"])) if len(r["final_heads"]["w_h"]) else math.nan,
-        "v_f/v_s over the last quarter": lambda r: _late_mean(r["front"]["v_f_over_v_s"], r["front"]["times"]),
+        "heads at t_end": lambda r: float(r.final_heads.count),
+        "mean w_h at t_end [a_p]": lambda r: float(np.nanmean(r.final_heads.w_h)) if len(r.final_heads.w_h) else math.nan,
+        "v_f/v_s over the last quarter": lambda r: _late_mean(r.front.v_f_over_v_s, r.front.times),
     },
     "triangle": {
-        "φ_f over the last quarter [°]": lambda r: _late_mean(r["angle"]["phi_f"], r["angle"]["times"]),
-        "head / tail thickness over the last quarter": lambda r: _late_mean(r["thickness"]["ratio"], r["samples"]["times"]),
-        "v_f/v_s over the last quarter": lambda r: _late_mean(r["front"]["v_f_over_v_s"], r["front"]["times"]),
+        "φ_f over the last quarter [°]": lambda r: _late_mean(r.angle.phi_f, r.angle.times),
+        "head / tail thickness over the last quarter": lambda r: _late_mean(r.thickness.ratio, r.sample_times),
+        "v_f/v_s over the last quarter": lambda r: _late_mean(r.front.v_f_over_v_s, r.front.times),
+    },
+    "circle": {
+        "largest v_f/v_s": lambda r: float(np.nanmax(r.front.v_f_over_v_s[1:])),
+        "w_h/l_h over the last quarter": lambda r: _late_mean(r.heads.aspect, r.sample_times),
     },
 }
 """What is compared per set-up, each a function of one replica's measurements."""
 
 
-def integrator_effect(default: Case, other: Case, readings: Readings = DEFAULT) -> list[Difference]:
-    """``other`` (e.g. explicit Euler) against ``default`` on the replicas both ran (same packings)."""
-    replica = lambda s: s.key.rsplit("/", 1)[1]  # noqa: E731
-    mine = {replica(s): m for s, m in zip(default.summaries, default.measured(readings))}
-    theirs = {replica(s): m for s, m in zip(other.summaries, other.measured(readings))}
+def _mean(values: list[float]) -> V.Estimate:
+    return V.bootstrap(values, np.nanmean)
+
+
+def paired_effect(default: Case, other: Case, readings: Readings = DEFAULT) -> list[Difference]:
+    """``other`` (explicit Euler, half the step) against ``default`` on the replicas both ran (same packings)."""
+    mine = dict(zip(default.replicas, default.measured(readings)))
+    theirs = dict(zip(other.replicas, other.measured(readings)))
     common = sorted(set(mine) & set(theirs))
     out = []
     for name, f in QUANTITIES.get(default.setup, {}).items():
-        a = [f(m) for m in default.measured(readings)]
-        b = [f(m) for m in other.measured(readings)]
-        d = [f(theirs[k]) - f(mine[k]) for k in common]
-        out.append(Difference(default.name, name, V.bootstrap(a, np.nanmean), V.bootstrap(b, np.nanmean),
-                              V.bootstrap(d, np.nanmean), len(common)))
+        out.append(Difference(default.name, name, _mean([f(mine[k]) for k in common]), _mean([f(theirs[k]) for k in common]),
+                              _mean([f(theirs[k]) - f(mine[k]) for k in common]), len(common)))
+    return out
+
+
+STEP_CLAIMS = ("rectangle-heads", "rectangle-gauss", "triangle-vf-trend", "triangle-head-tail", "triangle-phi-end", "triangle-phi-spread")
+"""The claims whose verdicts the step could change (heads and the frontal angle), compared on the same replicas."""
+
+
+@dataclass(frozen=True)
+class StepVerdict:
+    """A claim on the same replicas with the default method and another one."""
+
+    claim: str
+    default: str
+    other: str
+    changed: int
+    combinations: int
+
+
+def step_verdicts(default: Case, other: Case) -> list[StepVerdict]:
+    """Each claim of :data:`STEP_CLAIMS` on the replicas both cases ran, with each method: the verdicts
+    across the combinations of its readings, and in how many combinations the verdict changed."""
+    common = set(default.replicas) & set(other.replicas)
+    a, b = default.subset(common.__contains__), other.subset(common.__contains__)
+    out = []
+    for c in CLAIMS:
+        if c.key in STEP_CLAIMS and c.setup == default.setup:
+            ra, rb = evaluate(c, a), evaluate(c, b)
+            changed = sum(p.verdict != q.verdict for p, q in zip(ra.grid, rb.grid))
+            out.append(StepVerdict(c.key, ra.verdict, rb.verdict, changed, len(ra.grid)))
+    return out
+
+
+def setup_reading(default: Case, other: Case, readings: Readings = DEFAULT) -> list[Difference]:
+    """A set-up's other reading against the default's (independent packings: no pairs)."""
+    a, b = default.measured(readings), other.measured(readings)
+    out = []
+    for name, f in QUANTITIES.get(default.setup, {}).items():
+        x, y = [f(r) for r in a], [f(r) for r in b]
+        diff = V.Estimate(float(np.nanmean(y) - np.nanmean(x)), math.nan, math.nan, len(y))
+        out.append(Difference(default.name, name, _mean(x), _mean(y), diff, 0))
     return out
 
 
@@ -88,6 +141,10 @@ class Meaning:
         The largest mean front speed of the circle [m/s].
     re_s, re_f : float
         Particle Reynolds numbers ``2 a_p rho_f v / mu`` at v_s and at the peak front speed.
+    st_f : float
+        The Stokes number ``tau_p v / a_p`` at the peak front speed.
+    mach_f : float
+        The Mach number in air at the peak front speed.
     tau_p : float
         The particle's inertial response time ``2 rho_p a_p^2 / (9 mu)`` [s], which the overdamped
         model takes to be zero.
@@ -100,6 +157,8 @@ class Meaning:
     v_f_peak: float
     re_s: float
     re_f: float
+    st_f: float
+    mach_f: float
     tau_p: float
     t_end: float
 
@@ -109,9 +168,10 @@ def physical_meaning(circles: list[Case], readings: Readings = DEFAULT) -> list[
     out = []
     for c in circles:
         p = c.summaries[0].params
-        curves = np.stack([np.asarray(r["front"]["v_f_over_v_s"], float) for r in c.measured(readings)])
+        runs = c.measured(readings)
+        curves = np.stack([r.front.v_f_over_v_s for r in runs])
         peak = float(np.nanmax(np.nanmean(curves, axis=0)[1:])) * p.v_s
-        re = lambda v: 2.0 * p.a_p * p.rho_f * v / p.mu  # noqa: E731
-        t_end = float(c.measured(readings)[0]["t_end"])
-        out.append(Meaning(c.a_p_mm, p.v_s, peak, re(p.v_s), re(peak), 2.0 * p.rho_p * p.a_p**2 / (9.0 * p.mu), t_end))
+        at_peak = regime(p, peak, SOUND_SPEED_AIR)
+        out.append(Meaning(c.a_p_mm, p.v_s, peak, regime(p, p.v_s).reynolds, at_peak.reynolds, at_peak.stokes, at_peak.mach,
+                           response_time(p), float(runs[0].front.times[-1])))
     return out

@@ -1,14 +1,19 @@
-"""The campaign's report: every claim of the paper tested as stated, under every reading of its words.
+"""The campaign's report: every claim of the paper tested as stated, under every combination of the
+readings of its words, on the discovery replicas, on the held-out confirmation replicas, and on both.
 
 :func:`write_report` takes run summaries (:mod:`.summary`), groups them into cases
-(:func:`~.cases.group_cases`; replicas only, never two sweep points), evaluates every claim of
-:mod:`.claims` on every case it is about, and writes ``report.md``, a self-contained
-``report.html`` (figures embedded; it opens from disk), ``report.json`` (every number, interval and
-verdict) and the figures (``report_figures/``).  The verdict words and rules are those of
+(:func:`~.cases.group_cases`; replicas only, never two sweep points), measures each summary once under
+every reading its claims need (:func:`~.cache.measure_cases`: cached, in parallel), evaluates every
+claim of :mod:`.claims` on every case it is about, for the discovery replicas (0 .. K-1), the
+confirmation replicas (K and later: seeds disjoint from the first K, run after the rules were frozen,
+:mod:`.freeze`) and all of them, and writes ``report.md``, a self-contained ``report.html`` (figures
+embedded; it opens from disk), ``report.json`` (every number, interval and verdict of every
+combination), the appendix ``report_grid.md`` (the verdict of every combination of readings) and the
+figures (``report_figures/``).  The verdict words and rules are those of
 :mod:`powdercloud.analysis.verdicts`: agree, differ, inconclusive (the interval is too wide to
-decide), reading-dependent (the verdict changes with a reading of the paper's words).  Where the
-report gives a cause for a difference, it comes from ``notes.toml`` (``[notes] key = "text"``),
-written after looking at the results, and says whether it was measured or is a hypothesis.
+decide), reading-dependent (the combinations of readings disagree).  Where the report gives a cause
+for a difference, it comes from ``notes.toml`` (``[notes] key = "text"``), written after looking at
+the results, and says whether it was measured or is a hypothesis.
 """
 
 from __future__ import annotations
@@ -31,15 +36,18 @@ import numpy as np
 from .. import facts
 from ..analysis import verdicts as V
 from ..analysis.readings import ALTERNATIVES, DEFAULT, Readings
-from ..analysis.runs import RunsAnalysis, json_ready
+from ..analysis.runs import RunsAnalysis, json_ready, measures_dict
 from ..figures import kit
 from ..figures.runs import CAPTIONS, draw_analysis
 from ..integrators import DEFAULT_INTEGRATOR
 from ..runs.files import atomic_write
 from ..runs.manifest import Environment
+from .cache import measure_cases
 from .cases import Case, group_cases
-from .claims import CLAIMS, Check, Row, checks, evaluate
-from .discussion import Difference, Meaning, integrator_effect, physical_meaning
+from .checks import Check, checks
+from .claims import CLAIMS, TOLERANCE_SCALES, Row, evaluate, grid_of
+from .discussion import Difference, Meaning, paired_effect, physical_meaning, setup_reading, step_verdicts
+from .freeze import FROZEN, rules_hash
 from .summary import RunSummary
 
 log = logging.getLogger("powdercloud")
@@ -49,12 +57,31 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["compare", "write_report"]
+__all__ = ["SETS", "compare", "write_report"]
+
+SETS = ("discovery", "confirmation", "pooled")
+"""The replica sets a claim is evaluated on."""
+
+
+def _split(case: Case, discovery: int) -> dict[str, Case]:
+    """The case's discovery, confirmation and pooled replica sets (those with replicas)."""
+    sets = {"discovery": case.subset(lambda r: r < discovery), "confirmation": case.subset(lambda r: r >= discovery), "pooled": case}
+    return {name: c for name, c in sets.items() if c.n}
 
 
 def compare(cases: dict[str, Case], readings: Readings = DEFAULT) -> list[Row]:
-    """Every claim of the paper on every paper case it is about, under ``readings`` and the others."""
+    """Every claim of the paper on every paper case it is about, under every combination of its readings."""
     return [evaluate(claim, case, readings) for claim in CLAIMS for case in cases.values() if case.paper and case.setup == claim.setup]
+
+
+def _analyses(case: Case, readings: Readings) -> list[dict]:
+    """The replicas of ``case`` in the layout of :func:`~powdercloud.analysis.runs.analyze_trajectory` (for the figures)."""
+    out = []
+    for s, m in zip(case.summaries, case.measured(readings)):
+        p = s.params
+        out.append({"setup": case.setup, "plane": s.manifest.setup.plane, "a_p": float(p.a_p), "kernel": case.kernel, "n": int(len(s.radii)),
+                    "t_end": float(m.front.times[-1]), "v_s": float(p.v_s), "readings": asdict(readings), **measures_dict(m), "source": s.key})
+    return out
 
 
 # ----------------------------------------------------------------------------- figures
@@ -80,8 +107,8 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
         ax1, ax2 = fig.subplots(1, 2)
         for c, style in zip(cs, kit.series_styles([{"a_p": c.a_p_mm * 1e-3} for c in cs])):
             runs = c.measured(readings)
-            t = np.asarray(runs[0]["front"]["times"], float)
-            m, s = _band(np.stack([np.asarray(r["front"]["v_f_over_v_s"], float) for r in runs]))
+            t = runs[0].front.times
+            m, s = _band(np.stack([r.front.v_f_over_v_s for r in runs]))
             v_s = c.summaries[0].params.v_s
             for ax, x in ((ax1, t / t[-1]), (ax2, t * v_s / (c.a_p_mm * 1e-3))):  # t = 0 left out, as in Figs. 5a, 6d, 7d
                 ax.plot(x[1:], m[1:], color=style["color"], linestyle=style["linestyle"], lw=1.4, label=f"$a_p$ = {c.a_p_mm:g} mm")
@@ -108,6 +135,22 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
         if ax.get_legend_handles_labels()[0]:
             ax.legend(frameon=False, fontsize=8)
     files["psi6"] = _save(fig, out / "psi6_heads")
+    early = [c for c in paper if c.setup == "triangle" and any(len(r.early_angle.times) >= 5 for r in c.measured(readings))]
+    if early:  # the course of phi_f before the first sample, in the replicas that keep those frames
+        fig = kit.new_figure(4.8, 3.4)
+        ax = fig.subplots()
+        for c, style in zip(early, kit.series_styles([{"a_p": c.a_p_mm * 1e-3} for c in early])):
+            runs = [r for r in c.measured(readings) if len(r.early_angle.times) >= 5]
+            t = np.concatenate([[0.0], runs[0].early_angle.times]) / runs[0].front.times[-1]
+            phi = np.stack([np.concatenate([r.angle.phi_f[:1], r.early_angle.phi_f]) for r in runs])
+            ax.errorbar(t, np.nanmean(phi, axis=0), yerr=np.nanstd(phi, axis=0), ms=3, lw=1, capsize=2,
+                        label=f"$a_p$ = {c.a_p_mm:g} mm ({len(runs)} replicas)", **style)
+        ax.axhline(60.0, color="0.5", lw=0.8, ls=":")
+        ax.set_xlabel(r"$t/t_\mathrm{end}$")
+        ax.set_ylabel(r"$\phi_f$ [°]")
+        ax.legend(frameon=False, fontsize=8)
+        ax.set_title("φ_f before the first sample, mean ± std over replicas", fontsize=9)
+        files["early_phi"] = _save(fig, out / "early_phi")
     controls = [c for c in cases.values() if c.kernel == "none"]
     if controls:
         fig = kit.new_figure(3.2 * len(controls), 3.2)
@@ -131,6 +174,8 @@ BEYOND_CAPTIONS = {
     **{f"speed_scaled_{setup}": f"v_f/v_s of the {setup}, mean ± std over replicas, against t/t_end and against t v_s/a_p "
                                 f"(t = 0, a one-sided difference from rest, left out)." for setup in facts.SETUPS},
     "psi6_heads": "The heads' local hexagonal order ⟨|ψ6|⟩ (the crystallisation of §4.3), mean ± std over replicas, against t/t_end.",
+    "early_phi": "φ_f of the triangle from t = 0 to the first sample (0.05 t_end), every frame, mean ± std over the replicas "
+                 "that keep those frames (the confirmation replicas); the dotted line is 60°.",
     "no_drag_controls": "The set-ups without drag (kernel none): the first replica at the start (grey) and at the end "
                         "(vermillion), in units of a_p; each particle falls alone.",
 }
@@ -150,7 +195,7 @@ def _paper_figures(cases: dict[str, Case], out: Path, readings: Readings) -> lis
     paper = [c for c in cases.values() if c.paper]
     if not paper:
         return []
-    analysis = RunsAnalysis.from_groups([(c.measured(readings), c.summaries[0].trajectory()) for c in paper])
+    analysis = RunsAnalysis.from_groups([(_analyses(c, readings), c.summaries[0].trajectory()) for c in paper])
     return draw_analysis(analysis, out, formats=(".png",))  # the committed report shows PNGs only
 
 
@@ -169,13 +214,46 @@ def _html_table(header: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _claim_rows(rows: list[Row], readings: Readings) -> list[list[str]]:
-    base = readings.label
+def _counts(row: Row) -> str:
+    total = sum(row.counts.values())
+    return ", ".join(f"{v} {n}" for v, n in row.counts.items()) + f" (of {total})"
 
-    def others(r: Row) -> str:
-        return "; ".join(f"{label}: {v}" for label, v in r.by_reading.items() if label != base) or "—"
 
-    return [[r.quantity, r.paper, r.ours, str(r.n), r.verdict, others(r), r.rule] for r in rows]
+def _tolerance(row: Row) -> str:
+    if row.tolerance == "none":
+        return "no tolerance"
+    if row.tolerance == "robust":
+        return "robust"
+    return "; ".join(f"×{s:g}: {row.by_scale[s]}" for s in TOLERANCE_SCALES if s != 1.0)
+
+
+def _claim_rows(sets: dict[str, dict[str, Row]]) -> list[list[str]]:
+    pooled = sets["pooled"]
+    out = []
+    for key, r in pooled.items():
+        d, c = sets.get("discovery", {}).get(key), sets.get("confirmation", {}).get(key)
+        n = f"{d.n if d else 0} + {c.n if c else 0}"
+        out.append([r.quantity, r.paper, r.ours, n, d.verdict if d else "—", c.verdict if c else "—", r.verdict, _counts(r), _tolerance(r), r.rule])
+    return out
+
+
+def _grid_lines(sets: dict[str, dict[str, Row]]) -> list[str]:
+    """The appendix: every combination of readings of every row, under each replica set."""
+    lines = ["# Appendix: every combination of the readings", "",
+             "Each claim of `report.md` on each case under every combination of the readings it depends on (the options "
+             "not named are at their defaults; docs/model.md, 'Readings'). Verdicts on the discovery replicas, the confirmation "
+             "replicas and both; ours on both; the verdict at half and one and a half times the rule's tolerance on both.", ""]
+    for key, r in sets["pooled"].items():
+        lines += [f"## {r.quantity}", "", f"Rule: {r.rule}. Across the combinations: {r.verdict} ({_counts(r)}).", ""]
+        by = {name: {json.dumps(p.readings, sort_keys=True): p for p in rows[key].grid} for name, rows in sets.items() if key in rows}
+        table = []
+        for p in r.grid:
+            label = ", ".join(f"{k}={v}" for k, v in p.readings.items()) or "default"
+            k = json.dumps(p.readings, sort_keys=True)
+            table.append([label, p.ours, *(by[name][k].verdict if name in by else "—" for name in ("discovery", "confirmation")), p.verdict,
+                          " / ".join(p.by_scale[s] for s in TOLERANCE_SCALES if s != 1.0)])
+        lines += [_md_table(["readings", "ours (all replicas)", "discovery", "confirmation", "all", "×0.5 / ×1.5"], table), ""]
+    return lines
 
 
 def _check_rows(found: list[Check]) -> list[list[str]]:
@@ -188,18 +266,26 @@ def _effect_rows(effects: list[Difference]) -> list[list[str]]:
 
 
 def _meaning_rows(meanings: list[Meaning]) -> list[list[str]]:
-    return [[f"{m.a_p_mm:g}", f"{m.v_s:.3g}", f"{m.v_f_peak:.3g}", f"{m.re_s:.2g}", f"{m.re_f:.2g}", f"{m.tau_p:.3g}", f"{m.t_end * 1e3:g}"]
-            for m in meanings]
+    return [[f"{m.a_p_mm:g}", f"{m.v_s:.3g}", f"{m.v_f_peak:.3g}", f"{m.re_s:.2g}", f"{m.re_f:.2g}", f"{m.st_f:.2g}", f"{m.mach_f:.2g}",
+             f"{m.tau_p:.3g}", f"{m.t_end * 1e3:g}"] for m in meanings]
 
 
 READINGS_TEXT = [
-    ["aggregation", "parts", ", ".join(map(str, ALTERNATIVES["aggregation"])), "n′_max per connected part of Eq. 6's graph, or over the whole flow"],
-    ["min_head", "13", ", ".join(map(str, ALTERNATIVES["min_head"])), "smallest head: one full counting disk (a 'large dense particle cluster', §1), or none"],
-    ["chain", "outermost", ", ".join(ALTERNATIVES["chain"]), "the frontal-angle chain's next particle: smallest angle, or nearest"],
-    ["speed_window", "frame", ", ".join(ALTERNATIVES["speed_window"]), "front speed over one frame interval, or over one sample interval"],
-    ["front", "paper", ", ".join(ALTERNATIVES["front"]), "cross-section: the first layer's forefront (§3.3), or the whole flow's"],
-    ["sizes", "centres", ", ".join(ALTERNATIVES["sizes"]), "head sizes between target centres, or to their edges"],
+    ["aggregation", "parts", "n′_max per connected part of Eq. 6's graph, or over the whole flow"],
+    ["min_head", "13", "smallest head: one full counting disk (a 'large dense particle cluster', §1), or none"],
+    ["front_test", "on", "a head is 'at the moving front' (§1): a candidate hidden behind other material over more than half its width is not one; or every candidate is"],
+    ["merge_distance", "8", "groups of head particles of one part closer than the reach of n′ (8 a_p) are one head; or none is joined"],
+    ["self_count", "included", "Eq. 6's sums include the particle itself (r_ii = 0 < 4 a_p); or not"],
+    ["chain", "outermost", "the frontal-angle chain's next particle: smallest angle, or nearest"],
+    ["speed_window", "frame", "front speed over one frame interval, or over one sample interval"],
+    ["front", "paper", "cross-section: the first layer's forefront (§3.3), or the whole flow's"],
+    ["sizes", "centres", "head sizes between target centres, or to their edges"],
 ]
+"""The readings table of the report (docs/model.md, 'Readings', argues each default)."""
+
+
+def _readings_rows() -> list[list[str]]:
+    return [[name, default, ", ".join(map(str, ALTERNATIVES[name])), what] for name, default, what in READINGS_TEXT]
 
 
 def _notes(path: Path) -> dict[str, str]:
@@ -211,10 +297,15 @@ def _notes(path: Path) -> dict[str, str]:
 # ----------------------------------------------------------------------------- the documents
 
 
+def _twins(cases: dict[str, Case], other: Case) -> Case | None:
+    """The paper's case of the same set-up and size as ``other``."""
+    return next((c for c in cases.values() if c.paper and (c.setup, c.a_p_mm) == (other.setup, other.a_p_mm)), None)
+
+
 def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike, *, spec=None, notes: str | os.PathLike | None = None,
-                 discovery: int = facts.REPLICAS, readings: Readings = DEFAULT,
-                 title: str = "Reproducing Niiya, Awazu & Nishimori (2020)") -> dict:
-    """Write ``report.md``, ``report.html``, ``report.json`` and ``report_figures/`` into ``report_dir``.
+                 discovery: int = facts.REPLICAS, readings: Readings = DEFAULT, cache: str | os.PathLike | None = None,
+                 workers: int | None = None, progress: bool = False, title: str = "Reproducing Niiya, Awazu & Nishimori (2020)") -> dict:
+    """Write ``report.md``, ``report.html``, ``report_grid.md``, ``report.json`` and ``report_figures/`` into ``report_dir``.
 
     Parameters
     ----------
@@ -229,7 +320,9 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
     discovery : int
         Replicas 0 .. discovery - 1 of a case are its discovery set, the later ones its confirmation set.
     readings : Readings
-        The readings of the verdict column (the others are reported beside it).
+        The base readings (the "ours" column; every combination is evaluated about them).
+    cache, workers, progress
+        As for :func:`~.cache.measure_cases`.
 
     Returns
     -------
@@ -240,12 +333,24 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
     figdir = out / "report_figures"
     figdir.mkdir(parents=True, exist_ok=True)
     cases = group_cases(summaries)
-    log.info("report: testing the paper's claims on %d cases under every reading", len(cases))
-    rows = compare(cases, readings)
+    measure_cases(list(cases.values()), {s: grid_of(s, readings) for s in {c.setup for c in cases.values()}}, cache=cache, workers=workers,
+                  progress=progress)
+    log.info("report: testing the paper's claims on %d cases under every combination of readings", len(cases))
+    sets: dict[str, dict[str, Row]] = {name: {} for name in SETS}
+    for claim in CLAIMS:
+        for case in cases.values():
+            if case.paper and case.setup == claim.setup:
+                for name, part in _split(case, discovery).items():
+                    row = evaluate(claim, part, readings)
+                    sets[name][row.key] = row
+    rows = list(sets["pooled"].values())
     found = checks(cases)
-    effects = [d for c in cases.values() if c.integrator != DEFAULT_INTEGRATOR and c.kernel == "paper"
-               for twin in cases.values() if twin.paper and (twin.setup, twin.a_p_mm) == (c.setup, c.a_p_mm)
-               for d in integrator_effect(twin, c, readings)]
+    others = [c for c in cases.values() if not c.paper and c.kernel == "paper" and _twins(cases, c) is not None]
+    methods = [c for c in others if c.integrator != DEFAULT_INTEGRATOR or c.summaries[0].manifest.config.run.integrator_options]
+    shapes = [c for c in others if c not in methods]
+    effects = {c.name: paired_effect(_twins(cases, c), c, readings) for c in methods}
+    steps = {c.name: step_verdicts(_twins(cases, c), c) for c in methods}
+    readings_of_setups = {c.name: setup_reading(_twins(cases, c), c, readings) for c in shapes}
     meanings = physical_meaning([c for c in cases.values() if c.paper and c.setup == "circle"], readings)
     explained = _notes(Path(notes) if notes is not None else out / "campaign" / "notes.toml")
     log.info("report: drawing the figures into %s", figdir)
@@ -253,30 +358,55 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
     paper_figs = _paper_figures(cases, figdir, readings)
     walls = {c.name: [s.manifest.status.wall_s or 0.0 for s in c.summaries] for c in cases.values()}
     env = summaries[0].manifest.environment if summaries else Environment()
-    counts = {v: sum(r.verdict == v for r in rows) for v in V.VERDICTS}
+    counts = {name: {v: sum(r.verdict == v for r in part.values()) for v in V.VERDICTS} for name, part in sets.items()}
     end_times_ms = ", ".join(f"{facts.SIZES[a].t_end * 1e3:g}" for a in facts.RADII_MM)
     total_h = sum(map(sum, walls.values())) / 3600
+    current = rules_hash()
+    frozen = f"frozen as {FROZEN.hash} at tag {FROZEN.tag} ({FROZEN.date})" if FROZEN.hash else "not frozen yet"
+    same = "the rules applied are the frozen ones" if current == FROZEN.hash else "the rules applied differ from the frozen ones"
     header_lines = [
         f"Generated {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} by `powdercloud reproduce` from {len(summaries)} run "
         f"summaries; code {env.powdercloud or '?'} (git {(env.git_revision or '?')[:10]}), {env.platform or platform.platform()}, "
         f"numba threads per run {env.numba_threads or '?'}.",
         f"Campaign: {spec.name if spec else 'runs given'}; N = {facts.N}, the paper's end times ({end_times_ms} ms), the paper's kernel, "
-        f"the default integrator; the paper has {facts.REPLICAS} replicas per case.",
-        f"Readings of the verdict column: {readings.label}. Computing time: {total_h:.2f} h of single runs in all.",
-        "Verdicts: " + ", ".join(f"{counts[v]} {v}" for v in V.VERDICTS) + ".",
+        f"the default integrator; the paper has {facts.REPLICAS} replicas per case. Discovery: replicas 0–{discovery - 1}; "
+        f"confirmation: replicas {discovery} and later (seeds disjoint from the discovery ones), "
+        + ("run after the rules were frozen." if sets["confirmation"] else "not run yet."),
+        f"Rules and readings: hash {current}; {frozen}; {same}. Base readings: {readings.label}. Computing time: {total_h:.2f} h of "
+        "single runs in all.",
+        "Verdicts (each row under every combination of its readings): " + "; ".join(
+            f"{name} " + ", ".join(f"{counts[name][v]} {v}" for v in V.VERDICTS) for name in SETS if sets[name]) + ".",
+        "Regime: the comparison tests the paper's dimensionless model (γ → 0, overdamped Stokes flow). In SI the model's front "
+        "speeds for millimetre particles in air are far outside its own assumptions (Re_p, St and Ma in 'What the numbers mean "
+        "physically'): the numbers describe the dimensionless problem, not polystyrene beads in air.",
     ]
-    claim_header = ["quantity", "paper", "ours (95 % interval over replicas)", "replicas", "verdict", "under the other readings", "rule"]
-    claims_table = _claim_rows(rows, readings)
+    claim_header = ["quantity", "paper", "ours (all replicas, base readings; 95 % interval)", "replicas (discovery + confirmation)",
+                    "discovery", "confirmation", "all", "combinations of readings (all)", "at ×0.5 / ×1.5 the tolerance", "rule"]
+    claims_table = _claim_rows(sets)
+    changed = [[r.quantity, r.verdict, sets["confirmation"][k].verdict, sets["pooled"][k].verdict] for k, r in sets["discovery"].items()
+               if k in sets["confirmation"] and sets["confirmation"][k].verdict != r.verdict]
+    unresolved = [[r.quantity, r.verdict, r.ours, str(r.n), str(r.needed) if r.needed else "—"] for r in rows if r.verdict == V.INCONCLUSIVE]
     diffs = [[r.quantity, r.verdict, explained.get(r.key, "not explained yet")] for r in rows if r.verdict != V.AGREE]
     check_header = ["check", "value", "consistent", "why it cannot fail"]
-    effect_header = ["case", "quantity", "default (RKC)", "explicit Euler", "Euler − RKC, same packings", "difference resolved"]
-    meaning_header = ["a_p [mm]", "v_s [m/s]", "peak v_f (circle) [m/s]", "Re_p at v_s", "Re_p at peak v_f", "τ_p = 2ρ_p a_p²/9μ [s]",
-                      "t_end [ms]"]
+    effect_header = ["case", "quantity", "default (same replicas)", "other", "other − default, same packings", "difference resolved"]
+    meaning_header = ["a_p [mm]", "v_s [m/s]", "peak v_f (circle) [m/s]", "Re_p at v_s", "Re_p at peak v_f", "St at peak v_f", "Ma at peak v_f (air)",
+                      "τ_p = 2ρ_p a_p²/9μ [s]", "t_end [ms]"]
     case_rows = [[c.label, str(c.n), f"{np.mean(walls[c.name]) / 60:.1f} min"] for c in cases.values()]
-    data = {"readings": asdict(readings), "rows": [asdict(r) for r in rows], "checks": [asdict(c) for c in found],
-            "integrator_effect": [{**asdict(d), "resolved": d.resolved} for d in effects], "physical_meaning": [asdict(m) for m in meanings],
-            "cases": case_rows, "total_wall_h": total_h, "n_runs": len(summaries), "verdicts": counts}
+    effect_rows = [[name, *row[1:]] for name in effects for row in _effect_rows(effects[name])]
+    step_rows = [[name, v.claim, v.default, v.other, f"{v.changed} of {v.combinations}"] for name in steps for v in steps[name]]
+    shape_rows = [[name, d.quantity, d.default.text(), d.other.text() + f" ({d.other.n} replica{'s' if d.other.n != 1 else ''})",
+                   f"{d.difference.value:.3g}"]
+                  for name in readings_of_setups for d in readings_of_setups[name]]
+    data = {"readings": asdict(readings), "rules": {"hash": current, "frozen": asdict(FROZEN), "same": current == FROZEN.hash},
+            "discovery_replicas": discovery, "rows": [asdict(r) for r in rows],
+            "sets": {name: [asdict(r) for r in part.values()] for name, part in sets.items()}, "checks": [asdict(c) for c in found],
+            "integrator_effect": [{**asdict(d), "resolved": d.resolved} for ds in effects.values() for d in ds],
+            "step_verdicts": {name: [asdict(v) for v in vs] for name, vs in steps.items()},
+            "setup_readings": [asdict(d) for ds in readings_of_setups.values() for d in ds],
+            "physical_meaning": [asdict(m) for m in meanings], "cases": case_rows, "total_wall_h": total_h, "n_runs": len(summaries),
+            "verdicts": counts}
     atomic_write(out / "report.json", (json.dumps(json_ready(data), indent=1) + "\n").encode())
+    (out / "report_grid.md").write_text("\n".join(_grid_lines({k: v for k, v in sets.items() if v})))
     res = [r for m in meanings for r in (m.re_s, m.re_f) if math.isfinite(r) and r > 0]
     sup = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
     exponent = lambda r: str(math.floor(math.log10(r))).translate(sup)  # noqa: E731
@@ -284,32 +414,53 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
     meaning_text = (
         "The model is overdamped Stokes flow, and its results depend on one number, γ (Eq. 11). In SI they are speeds of "
         "hundreds to thousands of metres a second for millimetre particles in air: the particle Reynolds numbers above are "
-        f"{re_range}, where the drag is not Stokes drag (Re_p ≪ 1), and the particles' inertial response time τ_p is "
-        "a tenth of a second to seconds, ten to a thousand times the simulated time, where the model takes it to be zero. So the numbers do not describe "
-        "polystyrene beads in air; they describe the γ → 0 limit of soft, heavy spheres in a viscous fluid, in units of a_p "
-        "and v_s, where every size is the same dimensionless problem. What carries over is the pattern (a crescent head, a "
-        "wavy front, a head–tail profile) and how it scales, not the speeds.")
+        f"{re_range}, where the drag is not Stokes drag (Re_p ≪ 1); the Stokes numbers say that a particle would need many "
+        "times the time it takes to move its own radius to forget its velocity, where the model takes it to forget it at once; and "
+        "the front outruns the speed of sound. So the numbers do not describe polystyrene beads in air; they describe the γ → 0 "
+        "limit of soft, heavy spheres in a viscous fluid, in units of a_p and v_s, where every size is the same dimensionless "
+        "problem. What carries over is the pattern (a crescent head, a wavy front, a head–tail profile) and how it scales, not the "
+        "speeds. docs/model.md ('Where the dimensionless problem holds') lists particle and fluid pairs for which it would.")
 
     def rel(p: Path) -> str:
         return os.path.relpath(p, out)
 
     sections = [
-        ("The paper's claims", [_md_table(claim_header, claims_table)], [_html_table(claim_header, claims_table)]),
+        ("The paper's claims", ["Each row is evaluated under every combination of the readings it depends on: agree or differ only "
+                                "where every combination says so, reading-dependent where they disagree (the appendix, "
+                                "[report_grid.md](report_grid.md), gives every combination). The discovery replicas were seen "
+                                "before the rules were frozen; the confirmation replicas were run after.", "",
+                                _md_table(claim_header, claims_table)], [_html_table(claim_header, claims_table)]),
+        ("What the confirmation changed", [_md_table(["quantity", "discovery", "confirmation", "all"], changed) if changed else
+                                           ("No row's verdict changed." if sets["confirmation"] else "The confirmation replicas have not been run yet.")],
+         [_html_table(["quantity", "discovery", "confirmation", "all"], changed) if changed else "<p>No row's verdict changed.</p>"]),
+        ("Rows the replicas do not resolve", ["Inconclusive on all the replicas; the replicas that would resolve the base readings' "
+                                              "interval if it narrows as 1/√R about the same estimate.", "",
+                                              _md_table(["quantity", "verdict", "ours", "replicas", "replicas needed"], unresolved) if unresolved else "None."],
+         [_html_table(["quantity", "verdict", "ours", "replicas", "replicas needed"], unresolved) if unresolved else "<p>None.</p>"]),
         ("Where we do not agree, and what we think causes it", [_md_table(["quantity", "verdict", "cause (measured, or a hypothesis)"], diffs)
                                                                   if diffs else "Nowhere."],
          [_html_table(["quantity", "verdict", "cause (measured, or a hypothesis)"], diffs) if diffs else "<p>Nowhere.</p>"]),
-        ("The readings of the paper's words", ["Each measurement that depends on a point the paper leaves open is made under the "
-                                               "default reading and under each other one (docs/model.md, 'Readings'); a verdict that "
-                                               "changes with them is 'reading-dependent'.", "",
-                                               _md_table(["reading", "default", "others", "what it reads"], READINGS_TEXT)],
-         [_html_table(["reading", "default", "others", "what it reads"], READINGS_TEXT)]),
+        ("The readings of the paper's words", ["Each measurement that depends on a point the paper leaves open is made under every "
+                                               "combination of the readings it depends on (docs/model.md, 'Readings', argues each "
+                                               "default from the paper's words).", "",
+                                               _md_table(["reading", "default", "other", "what it reads"], _readings_rows())],
+         [_html_table(["reading", "default", "other", "what it reads"], _readings_rows())]),
+        ("The set-ups' other readings", ["The rectangle with W its full width and the triangle with D its base (their own packings, "
+                                         "few replicas: numbers, not verdicts).", "",
+                                         _md_table(["case", "quantity", "default reading", "other reading", "difference of means"], shape_rows)
+                                         if shape_rows else "Not run yet."],
+         [_html_table(["case", "quantity", "default reading", "other reading", "difference of means"], shape_rows) if shape_rows else "<p>Not run yet.</p>"]),
         ("Checks that cannot fail", ["These hold by construction; they show that the runs are consistent, not that they agree "
                                      "with the paper.", "", _md_table(check_header, _check_rows(found))],
          [_html_table(check_header, _check_rows(found))]),
-        ("Does the integrator shape the head?", ["Explicit Euler at its stable step against the default integrator (damped "
-                                                 "Runge–Kutta–Chebyshev), from the same packings.", "",
-                                                 _md_table(effect_header, _effect_rows(effects)) if effects else "Not run yet."],
-         [_html_table(effect_header, _effect_rows(effects)) if effects else "<p>Not run yet.</p>"]),
+        ("Does the method shape the head?", ["Explicit Euler at its stable step, and the default integrator (damped Runge–Kutta–"
+                                             "Chebyshev) with half its displacement bound, against the default, from the same packings.", "",
+                                             _md_table(effect_header, effect_rows) if effect_rows else "Not run yet.", "",
+                                             "Can the method change a verdict? The claims on the same replicas with each method, under every "
+                                             "combination of their readings:", "",
+                                             _md_table(["case", "claim", "default", "other", "combinations whose verdict changed"], step_rows) if step_rows else "Not run yet."],
+         [_html_table(effect_header, effect_rows) if effect_rows else "<p>Not run yet.</p>",
+          _html_table(["case", "claim", "default", "other", "combinations whose verdict changed"], step_rows) if step_rows else ""]),
         ("What the numbers mean physically", [_md_table(meaning_header, _meaning_rows(meanings)), "", meaning_text],
          [_html_table(meaning_header, _meaning_rows(meanings)), f"<p>{html.escape(meaning_text)}</p>"]),
         ("Beyond the paper", [_md_figure(p, rel(p)) for p in beyond.values()], None),
@@ -318,7 +469,7 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
         ("The paper's figures", [_md_figure(p, rel(p)) for p in paper_figs], None),
         ("How to reproduce", ["```bash", "powdercloud reproduce                 # the campaign; picks up from docs/campaign",
                               "powdercloud reproduce --report-only   # this report from the committed summaries alone",
-                              "powdercloud reproduce --report-only --reading min_head=1   # another reading in the verdict column",
+                              "powdercloud reproduce --report-only --reading min_head=1   # other base readings",
                               "```"], None),
     ]
     md = [f"# {title}", "", *[f"{line}  " for line in header_lines], ""]

@@ -25,6 +25,7 @@ a replica of the paper's N = 2000 is about 0.35 MB.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -103,6 +104,10 @@ class RunSummary:
         Their velocities [k_n / mu] (to a relative 5e-4).
     radii : ndarray, shape (N,)
         [a_p]
+    path : Path
+        The file it was read from.
+    digest : str
+        SHA-256 of the file's bytes (what the measurement cache is keyed by).
     """
 
     key: str
@@ -117,6 +122,8 @@ class RunSummary:
     positions: np.ndarray
     velocities: np.ndarray
     radii: np.ndarray
+    path: Path
+    digest: str
 
     @property
     def case(self) -> str:
@@ -222,7 +229,8 @@ def load_summary(path: str | os.PathLike) -> RunSummary:
     ValueError
         For a file of another format (format 1 summaries: run the campaign again to replace them).
     """
-    with np.load(path, allow_pickle=False) as npz:
+    raw = Path(path).read_bytes()
+    with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
         meta = json.loads(npz["meta"].tobytes().decode())
         if tuple(meta.get("format", ())) != SUMMARY_FORMAT:
             raise ValueError(f"{path} is a run summary of format {meta.get('format', 1)}, not {SUMMARY_FORMAT[1]}; "
@@ -233,4 +241,5 @@ def load_summary(path: str | os.PathLike) -> RunSummary:
         v_s = manifest.config.physics.params().v_s_dimensionless
         return RunSummary(key=meta["key"], manifest=manifest, analysis=meta["analysis"], extras=meta["extras"], observables=obs,
                           flow_front_x=npz["flow_front_x"], frames=npz["frames"], times_s=npz["times_s"], steps=npz["steps"], positions=positions,
-                          velocities=npz["velocities"].astype(np.float64) * v_s, radii=npz["radii"].astype(np.float64))
+                          velocities=npz["velocities"].astype(np.float64) * v_s, radii=npz["radii"].astype(np.float64),
+                          path=Path(path), digest=hashlib.sha256(raw).hexdigest())
