@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, Iterable
 
 from .. import facts
 from ..analysis import angle, heads, series, stats, verdicts
@@ -23,7 +23,7 @@ from ..analysis.readings import ALTERNATIVES, DEFAULT
 from . import checks, claims, discussion
 from .design import CONFIRMATION_REPLICAS, MASTER_SEED
 
-__all__ = ["Freeze", "FROZEN", "rules", "rules_hash"]
+__all__ = ["Freeze", "FROZEN", "VERDICTS_FILE", "rules", "rules_hash", "verdict_table"]
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class Freeze:
 def rules() -> dict[str, Any]:
     """Everything that decides a verdict, as JSON-ready data (module docstring)."""
     c = claims
-    return {
+    data = {
         "claims": [{"key": k.key, "setup": k.setup, "quantity": k.quantity, "paper": k.paper, "rule": k.rule, "readings": list(k.readings)}
                    for k in c.CLAIMS],
         "tolerances": {"range": c.RANGE_TOLERANCE, "approx": c.APPROX_TOLERANCE, "quoted": c.QUOTED_TOLERANCE, "rise_margin": c.RISE_MARGIN,
@@ -55,6 +55,18 @@ def rules() -> dict[str, Any]:
         "campaign": {"discovery": facts.REPLICAS, "confirmation": CONFIRMATION_REPLICAS, "master_seed": MASTER_SEED},
         "reported": {name: asdict(r) for name, r in facts.REPORTED.items()},
     }
+    return json.loads(json.dumps(data))  # plain JSON types (tuples as lists): what is hashed is what is written
+
+
+def verdict_table(rows: Iterable[claims.Row]) -> dict[str, dict[str, str]]:
+    """Every row's verdict under every combination of its readings at each tolerance scale:
+    ``{row key: {readings label: "verdict at x0.5 / x1 / x1.5"}}`` (what :data:`VERDICTS_FILE` keeps)."""
+    label = lambda readings: ", ".join(f"{k}={v}" for k, v in sorted(readings.items())) or "default"  # noqa: E731
+    return {r.key: {label(p.readings): " / ".join(p.by_scale[s] for s in claims.TOLERANCE_SCALES) for p in r.grid} for r in rows}
+
+
+VERDICTS_FILE = "frozen_verdicts.json"
+"""In the summaries folder: the discovery replicas' :func:`verdict_table` under the frozen rules."""
 
 
 def rules_hash() -> str:
@@ -62,5 +74,5 @@ def rules_hash() -> str:
     return hashlib.sha256(json.dumps(rules(), sort_keys=True, ensure_ascii=True).encode()).hexdigest()[:16]
 
 
-FROZEN = Freeze(hash="", tag="rules-frozen-2026-12-23", date="")
+FROZEN = Freeze(hash="114390926ec605a0", tag="rules-frozen-2026-12-23", date="2026-12-23")
 """The freeze: the rules' hash and the tag of the commit that froze them, before the confirmation runs."""
