@@ -30,7 +30,7 @@ from ..mobility import KERNELS, make_mobility, mobility_matrix, mobility_product
 from . import nearwall, references, twospheres
 from .clouds import FAST_ENSEMBLES, measure_ensembles
 
-__all__ = ["TOLERANCE", "Row", "Family", "status", "cloud_family", "two_sphere_family", "wall_family", "kernel_family",
+__all__ = ["TOLERANCE", "KINDS", "Row", "Family", "status", "cloud_family", "two_sphere_family", "wall_family", "kernel_family",
            "fast_families", "wall_self_mobility"]
 
 TOLERANCE = 0.01
@@ -72,6 +72,14 @@ class Row:
     tolerance: float
     status: str
     note: str = ""
+    kind: str = "independent"
+    """``independent`` (a published result computed otherwise), ``identity`` (two codings of one formula, or a
+    kernel built from the reference itself: it checks the coding, not the physics) or ``derived`` (the
+    reference, or part of it, is our own derivation: :data:`KINDS`)."""
+
+
+KINDS = ("independent", "identity", "derived")
+"""What a row's reference is, and so what its agreement shows (counted apart on the page)."""
 
 
 @dataclass
@@ -95,9 +103,9 @@ def status(difference: float, tolerance: float, expected: float | None = None, l
 
 
 def _row(compared: str, reference: float, source: str, ours: float, expected: float | None, why: str = "",
-         gap: float | None = None) -> Row:
+         gap: float | None = None, kind: str = "independent") -> Row:
     """A relative comparison at :data:`TOLERANCE`; ``why`` is the note of a known limit, ``gap`` the
-    surface gap of a near-field row."""
+    surface gap of a near-field row, ``kind`` what the reference is (:data:`KINDS`)."""
     diff = ours / reference - 1
     lubrication = gap is not None and gap <= LUBRICATION_GAP * (1 + 1e-9)
     st = status(diff, TOLERANCE, expected, lubrication)
@@ -105,7 +113,7 @@ def _row(compared: str, reference: float, source: str, ours: float, expected: fl
         why = f"gap {gap:.3g} a, in the lubrication layer (<= {LUBRICATION_GAP:g} a), where RPY-level kernels have no ln(1/gap) terms"
     if not 2 / 3 < ours / reference < 1.5:
         why += f"; ours is {ours / reference:.3g} times the reference"
-    return Row(compared, reference, source, ours, diff, TOLERANCE, st, why if st == LIMIT else "")
+    return Row(compared, reference, source, ours, diff, TOLERANCE, st, why if st == LIMIT else "", kind)
 
 
 # ----------------------------------------------------------------------------- collective speeds
@@ -125,18 +133,20 @@ def cloud_family(ensembles: list[dict[str, Any]]) -> Family:
         measured, corrected, lead = float(s.mean()), e["corrected"], e["leading"]
         tol = 3 * sem / corrected + 0.25 * abs(corrected / lead - 1)
         diff = measured / corrected - 1
-        law = "Hadamard-Rybczynski, 1 + 6(N-1)a/(5R) - 6 phi" if e["shape"] == "ball" else "1 + 6(N-1)a/(pi R) - (19/4) phi"
+        law = ("Hadamard-Rybczynski's 1 + 6(N-1)a/(5R), less our first-order excluded volume 6 phi" if e["shape"] == "ball"
+               else "our derived 1 + 6(N-1)a/(pi R) - (19/4) phi")
         rows.append(Row(f"{e['shape']}, N = {e['n']}, phi = {e['phi']}: mean speed-up over {len(s)} seeds vs {law} "
                         f"({e['backend']})", corrected, "hadamard" if e["shape"] == "ball" else "derived",
-                        measured, diff, tol, status(diff, tol)))
+                        measured, diff, tol, status(diff, tol), kind="derived"))
         continuum = references.continuum_speedup(e["shape"], e["n"], e["phi"], finite=False)
         curves[e["shape"]].append((e["n"], measured / continuum, 3 * sem / continuum, corrected / continuum))
     text = ("N equal spheres placed without overlap uniformly in a ball (volume fraction 0.05) or a flat disk "
             "(area fraction 0.10), all under the same force; paper kernel, which for equal spheres apart is RPY; the mean "
             "velocity at the start, over a lone sphere's. The ball's continuum result is the Hadamard-Rybczynski speed of a "
-            "drop of the suspension's own viscosity, U = (2/15) Δρ g R^2 / mu = (6/5) N a U_s / R (Hadamard 1911; Rybczynski "
-            "1911; for point particles Nitsche & Batchelor 1997); with the sphere's own speed, N - 1 neighbours and the "
-            "first-order excluded volume the cloud's mean is 1 + 6(N-1)a/(5R) - 6 phi. The disk's, derived the same way "
+            "drop of the suspension's own viscosity, U = (4/15) Δρ g R^2 / mu = (6/5) N a U_s / R (Hadamard 1911; Rybczynski "
+            "1911; for point particles Nitsche & Batchelor 1997); with the sphere's own speed and N - 1 neighbours the "
+            "cloud's mean is 1 + 6(N-1)a/(5R), less 6 phi for the first-order excluded volume (our derivation, not part of "
+            "the published law: the rows are labelled derived). The disk's, derived the same way "
             "(mean 1/r of a disk 16/(3 pi R)), is 1 + 6(N-1)a/(pi R) - (19/4) phi (derivations: "
             "powdercloud.validation.references). The figure divides both the measured speed and this finite-N result by the "
             "pure continuum law; the ratio tends to 1 as N grows. Above N = 10^4 the products are FMM sums (fmm3dpy, "
@@ -223,14 +233,18 @@ def wall_family() -> Family:
         for g, p, n in zip(GAPS, par, nor):
             x = 1 / (1 + g)
             why = "an RPY-level wall kernel is exact to (a/h)^3; the first term it leaves out, {}, is {:.1%} of its value here"
+            kind = "identity" if kernel == "rpy-wall-lub" else "independent"  # its self terms are built from these results
             rows.append(_row(f"parallel, gap {g:g} a: mobility, {kernel}", nearwall.oneill_parallel(1 + g), "oneill", p,
-                             45 / 256 * x**4 / p, why.format("(45/256)(a/h)^4 (Faxén)", 45 / 256 * x**4 / p), gap=g))
+                             45 / 256 * x**4 / p, why.format("(45/256)(a/h)^4 (Faxén)", 45 / 256 * x**4 / p), gap=g, kind=kind))
             rows.append(_row(f"normal, gap {g:g} a: mobility, {kernel}", nearwall.brenner_normal(1 + g), "brenner", n,
-                             0.53 * x**4 / n, why.format("0.53 (a/h)^4 (Brenner's series)", 0.53 * x**4 / n), gap=g))
+                             0.53 * x**4 / n, why.format("0.53 (a/h)^4 (Brenner's series)", 0.53 * x**4 / n), gap=g, kind=kind))
     text = ("A lone sphere at height h = a + gap above the no-slip wall, its mobility over the free one. Normal: Brenner's "
             "exact series. Parallel, the sphere free to rotate: O'Neill's exact translating and Dean & O'Neill's "
             "rotating sphere, the 2 x 2 resistance inverted; it matches Faxén's series far from the wall and Goldman, Cox "
-            "& Brenner's lubrication limit near it (tests/test_validation.py). The x^4 coefficient of Brenner's result, "
+            "& Brenner's lubrication limit near it (tests/test_validation.py). The rows of rpy-wall-lub are identity checks: "
+            "its self terms are Brenner's series (coded a second time in powdercloud.validation.nearwall) and a blend of "
+            "Goldman, Cox & Brenner's form with Faxén's series built to match O'Neill's result, so they show the coding, "
+            "not the physics; its pair terms are not checked here. The x^4 coefficient of Brenner's result, "
             "-0.53, is read off the exact series at h = 40a. An RPY-level wall kernel (Swan & Brady 2007) keeps neither "
             "the lubrication nor the terms beyond (a/h)^3: near the wall it is far too mobile normal to it.")
     return Family("wall", "One sphere near the wall", text, rows, curves)
@@ -269,7 +283,7 @@ def kernel_family(configurations: int = 8) -> Family:
     closed = max(float(np.abs(mp[i, :, j, :] - mr[i, :, j, :] - references.paper_minus_rpy(pos[i] - pos[j], radii[i], radii[j])).max())
                  for i in range(30) for j in range(30) if i != j) / scale
     rows.append(Row("unequal radii apart (N = 30, radii 0.9-1.1): paper minus RPY minus (a_j^2 - a_i^2)/(8 pi r^3)[I/3 - r̂r̂], "
-                    "max over pairs / max |M|", 0.0, "paper", closed, closed, 1e-12, status(closed, 1e-12)))
+                    "max over pairs / max |M|", 0.0, "paper", closed, closed, 1e-12, status(closed, 1e-12), kind="derived"))
     sym = float(np.abs(0.5 * (mp + mp.transpose(2, 3, 0, 1)) - mr).max()) / scale
     rows.append(Row("the same: symmetric part of the paper's mobility minus RPY's / max |M| (so F.MF is RPY's)", 0.0, "zuk", sym,
                     sym, 1e-12, status(sym, 1e-12)))
@@ -300,7 +314,7 @@ def kernel_family(configurations: int = 8) -> Family:
     edge = _definiteness_edge()
     rows.append(Row("two equal spheres, paper kernel: the distance r/a below which the mobility has a negative eigenvalue "
                     "(root of s^3 - (3/4)s^2 - 1/2, where 1 = 3/(4s) + 1/(2s^3))", root, "paper", edge, edge / root - 1, 1e-6,
-                    status(edge / root - 1, 1e-6)))
+                    status(edge / root - 1, 1e-6), kind="derived"))
     text = ("The paper's Eq. 3c is RPY for equal spheres apart. It differs for unequal radii (the source's radius only: "
             "an antisymmetric part, so its dissipation F.MF is still RPY's and it is positive wherever RPY is) and for "
             "overlapping pairs (the far-field tensor continued below contact, where RPY has Zuk et al.'s overlap branches). "

@@ -45,8 +45,9 @@ class Validation:
 
     def summary(self) -> str:
         """One line: rows passed, known limits, failures, and the page."""
-        return (f"{len(self.rows)} rows: {self.count(checks.PASS)} pass, {self.count(checks.LIMIT)} known limits, "
-                f"{self.count(checks.FAIL)} fail; wrote {self.page}")
+        independent = sum(r.status == checks.PASS and r.kind == "independent" for r in self.rows)
+        return (f"{len(self.rows)} rows: {self.count(checks.PASS)} pass ({independent} against independent results), "
+                f"{self.count(checks.LIMIT)} known limits, {self.count(checks.FAIL)} fail; wrote {self.page}")
 
 
 def validate(out: Path, *, fast: bool = False, recompute: bool = False, command: str = "powdercloud validate",
@@ -108,12 +109,25 @@ def _cell(text: str) -> str:
 
 
 def _table(rows: list[Row]) -> list[str]:
-    lines = ["| compared | reference | source | ours | difference | tolerance | status |", "|---|---|---|---|---|---|---|"]
+    lines = ["| compared | reference | source | kind | ours | difference | tolerance | status |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         state = f"**{r.status}**" + (f": {_cell(r.note)}" if r.note else "")
-        lines.append(f"| {_cell(r.compared)} | {_number(r.reference)} | [{r.source}](#{r.source}) | {_number(r.ours)} | "
+        lines.append(f"| {_cell(r.compared)} | {_number(r.reference)} | [{r.source}](#{r.source}) | {r.kind} | {_number(r.ours)} | "
                      f"{r.difference:+.2e} | {_number(r.tolerance)} | {state} |")
     return lines
+
+
+def _counts(rows: list[Row]) -> str:
+    """``52 rows: 30 pass, ...`` per kind of reference."""
+    words = {"independent": "against independent results", "identity": "identity checks (two codings of one formula, or a kernel "
+             "built from its reference: they check the coding, not the physics)", "derived": "against our own derivations"}
+    parts = []
+    for kind in checks.KINDS:
+        mine = [r for r in rows if r.kind == kind]
+        if mine:
+            c = {s: sum(r.status == s for r in mine) for s in (checks.PASS, checks.LIMIT, checks.FAIL)}
+            parts.append(f"{len(mine)} {words[kind]}: {c[checks.PASS]} pass, {c[checks.LIMIT]} known limits, {c[checks.FAIL]} fail")
+    return "; ".join(parts)
 
 
 def _slug(title: str) -> str:
@@ -136,7 +150,9 @@ def write_page(path: Path, families: list[Family], figures: dict[str, Path], com
         "Each row compares one number of ours (the engine's mobility operators, as runs use them, unless the row says "
         "otherwise) with a published result. Units: speeds over the Stokes speed U_s of one sphere, mobilities over "
         "the free mobility 1/(6 pi mu a), lengths in the radius a. The difference is ours/reference - 1 (for a "
-        "bound, ours - reference). Status:",
+        "bound, ours - reference). Kind: independent (a published result computed another way), identity (two codings "
+        "of one formula, or a kernel built from the reference: counted apart, as they show the coding, not the physics), "
+        "derived (the reference is, or contains, our own derivation). Status:",
         "",
         f"- **pass**: within the tolerance: {checks.TOLERANCE:.0%} for a mobility or a speed, the accuracy a user "
         "should be able to count on; three standard errors (and a quarter of the first-order correction) for an "
@@ -147,7 +163,8 @@ def write_page(path: Path, families: list[Family], figures: dict[str, Path], com
         "the note says which, with the expected size;",
         "- **fail**: neither; a failure of the engine or of our reading.",
         "",
-        f"**{len(rows)} rows: {count[checks.PASS]} pass, {count[checks.LIMIT]} known limits, {count[checks.FAIL]} fail.**",
+        f"**{len(rows)} rows: {count[checks.PASS]} pass, {count[checks.LIMIT]} known limits, {count[checks.FAIL]} fail.** "
+        f"By what the reference is: {_counts(rows)}.",
         "",
         "| check | rows | pass | known limit | fail |",
         "|---|---|---|---|---|",

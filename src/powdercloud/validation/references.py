@@ -62,7 +62,7 @@ def ball_speedup(n: int, radius: float, excluded_volume: bool = True) -> float:
     The mean 1/r of two uniform points of a ball of radius R is 6/(5R), so the speed-up is
     ``1 + 6 (N-1) a / (5R)``: the N -> infinity limit is the Hadamard–Rybczynski speed of a drop of
     the suspension's viscosity (Hadamard 1911; Rybczynski 1911; Nitsche & Batchelor 1997),
-    ``U = (2/15) Δρ g R^2 / mu`` with ``Δρ g (4/3) pi R^3 = N F``, i.e. ``(6/5) N a U_s / R``.
+    ``U = (4/15) Δρ g R^2 / mu`` (the drop speed (2/3)(μ + μ_d)/(2μ + 3μ_d) Δρ g R²/μ at μ_d = μ) with ``Δρ g (4/3) pi R^3 = N F``, i.e. ``(6/5) N a U_s / R``.
 
     Excluded volume (first order): centres come no closer than 2a, so the neighbours a uniform
     density ``n = 3N / (4 pi R^3)`` would put at r < 2a are missing from the sum, ``n int_0^2a 4 pi r dr
