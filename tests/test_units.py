@@ -194,3 +194,26 @@ def test_equal_gamma_gives_equal_dimensionless_runs(scale):
     tb = pb.time_unit * np.array([f.time for f in runs[1]])
     np.testing.assert_allclose(tb[1:] / ta[1:], (7.0e-5 / 1.82e-5) / scale, rtol=1e-12)
     np.testing.assert_allclose(b * pb.a_p, a * pa.a_p * scale, rtol=0, atol=1e-12 * np.abs(a).max() * pb.a_p)
+
+
+def test_the_regime_numbers_and_the_largest_stokesian_radius():
+    """Re_p, St and Ma by their definitions; at the largest Stokesian radius the larger of Re_p and St
+    is the limit; the paper's polystyrene in air is Stokesian only below about 16 micrometres, and
+    its 5 mm beads at 60 v_s are far outside (docs/model.md, 'Where the dimensionless problem holds')."""
+    import math
+
+    from powdercloud.params import PhysicalParams
+    from powdercloud.regime import SOUND_SPEED_AIR, largest_stokesian_radius, regime, response_time
+
+    p = PhysicalParams(a_p=5e-3)
+    r = regime(p, -2.0)
+    assert r.reynolds == pytest.approx(2 * 5e-3 * p.rho_f * 2.0 / p.mu) and r.mach == pytest.approx(2.0 / SOUND_SPEED_AIR)
+    assert r.stokes == pytest.approx(response_time(p) * 2.0 / 5e-3) and response_time(p) == pytest.approx(2 * 20 * 25e-6 / (9 * p.mu))
+    assert not regime(p, 60 * p.v_s).stokesian
+    for rho_p, rho_f, mu in ((20.0, 1.2, 1.82e-5), (2500.0, 1260.0, 1.41), (7800.0, 975.0, 10.0)):
+        a = largest_stokesian_radius(rho_p, rho_f, mu)
+        q = PhysicalParams(a_p=a, rho_p=rho_p, rho_f=rho_f, mu=mu)
+        at = regime(q, 60 * q.v_s)
+        assert max(at.reynolds, at.stokes) == pytest.approx(0.1, rel=1e-9)
+    assert largest_stokesian_radius(20.0, 1.2, 1.82e-5) == pytest.approx(16.2e-6, rel=0.01)
+    assert math.isclose(largest_stokesian_radius(2500.0, 1260.0, 1.41) * 1e3, 0.883, rel_tol=0.01)

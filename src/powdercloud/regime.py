@@ -16,11 +16,12 @@ depend on them: they say which real fluid and particles the speeds could describ
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .params import PhysicalParams
 
-__all__ = ["SOUND_SPEED_AIR", "Regime", "regime", "response_time"]
+__all__ = ["SOUND_SPEED_AIR", "FRONT_SPEEDUP", "Regime", "regime", "response_time", "largest_stokesian_radius"]
 
 SOUND_SPEED_AIR = 343.0
 """Speed of sound in dry air at 20 °C [m/s] (the paper's fluid is air)."""
@@ -62,3 +63,19 @@ def regime(params: PhysicalParams, speed: float, sound_speed: float = SOUND_SPEE
     """Re_p, St and Ma of particles of ``params`` moving at ``speed`` [m/s] (the magnitude is used)."""
     v = abs(float(speed))
     return Regime(v, 2.0 * params.a_p * params.rho_f * v / params.mu, response_time(params) * v / params.a_p, v / sound_speed)
+
+
+FRONT_SPEEDUP = 60.0
+"""The largest mean front speed of the paper's circle over v_s (about 60: docs/report.md)."""
+
+
+def largest_stokesian_radius(rho_p: float, rho_f: float, mu: float, theta_deg: float = 45.0, speedup: float = FRONT_SPEEDUP,
+                             limit: float = 0.1, g: float = 9.81) -> float:
+    """The largest particle radius [m] for which Re_p and St stay below ``limit`` at ``speedup`` × v_s.
+
+    At v = s v_s with v_s = (2/9) g Δρ sin θ a² / μ (Eq. 5), Re_p = (4 s/9) ρ_f g Δρ sin θ a³ / μ² and
+    St = (4 s/81) ρ_p g Δρ sin θ a³ / μ², both as a³, so the radius is the smaller of the two roots.
+    """
+    k = g * (rho_p - rho_f) * math.sin(math.radians(theta_deg)) / mu**2
+    coefficient = max(4 * speedup / 9 * rho_f * k, 4 * speedup / 81 * rho_p * k)
+    return (limit / coefficient) ** (1 / 3)

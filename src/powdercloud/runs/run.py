@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from ..config import RunConfig
 from ..params import PhysicalParams
+from ..regime import regime
 from ..simulation import Trajectory
 from .checkpoint import latest_checkpoint
 from .errors import RunFolderError
@@ -199,6 +200,7 @@ class Run:
         except RunFolderError:  # unreadable: among the problems
             table = {}
         t_end_ms = float(cfg.run.t_end_ms)
+        params = cfg.physics.params()
         rows = len(table.get("time_s", ()))
         last = lambda key: table[key][-1] if key in table and rows else math.nan  # noqa: E731
         t_ms = last("time_s") * 1e3 if rows else 0.0
@@ -209,8 +211,8 @@ class Run:
             f"run        {self.path}",
             f"status     {self._state_text()}",
             f"set-up     {setup.name} (plane {setup.plane}), N = {setup.n}, {origin}",
-            f"a_p        {cfg.physics.a_p_mm:g} mm; gamma = {res.gamma:.4g}; v_s = {res.v_s_m_s:.4g} m/s; "
-            f"theta = {res.physics_si.theta_deg:g} deg",
+            f"a_p        {cfg.physics.a_p_mm:g} mm; gamma = {res.gamma:.4g}; v_s = {res.v_s_m_s:.4g} m/s "
+            f"({regime(params, res.v_s_m_s).text()}); theta = {res.physics_si.theta_deg:g} deg",
             f"method     kernel {res.kernel}, back end {res.backend}, integrator {res.integrator}, {res.step_text}"
             + ("" if (b := self.manifest.batch) is None else f"; batched, slot {b.slot + 1} of {len(b.group)}"),
             *([f"forces     {'; '.join(f'{f.function} {json.dumps(f.params)}' for f in res.forces)}"] if res.forces else []),
@@ -234,10 +236,13 @@ class Run:
             k = speed[-1]
             lines.append(
                 f"front      x = {table['front_x_m'][k]:.4g} m, v_f = {table['front_speed_m_s'][k]:.4g} m/s = "
-                f"{table['front_speed_over_v_s'][k]:.3g} v_s (at t = {table['time_s'][k] * 1e3:.4g} ms)"
+                f"{table['front_speed_over_v_s'][k]:.3g} v_s (at t = {table['time_s'][k] * 1e3:.4g} ms; "
+                f"{regime(params, table['front_speed_m_s'][k]).text()})"
             )
         else:
             lines.append("front      - (needs two frames)")
+        lines.append("regime     the run solves the dimensionless model (Stokes drag, no inertia): it describes particles of these "
+                     "sizes and speeds only where Re_p and St are well below 1")
         lines.append(f"code       {self.environment.code_text}; created {self.manifest.created or '?'}")
         lines.extend(f"problem    {p}" for p in problems)
         return "\n".join(lines)
