@@ -28,12 +28,12 @@ import numpy as np
 
 from powdercloud import setups
 from powdercloud.analysis.front import front_position, front_speed
-from powdercloud.integrators import ExplicitEuler
 from powdercloud.facts import paper_sizes
+from powdercloud.integrators import ExplicitEuler
+from powdercloud.method import Method
 from powdercloud.params import PhysicalParams
 from powdercloud.simulation import Simulation
 from powdercloud.state import Configuration
-from powdercloud.method import Method
 
 F64 = {"precision": "double"}
 """Every run but the mixed-precision one is in float64 (the library's default is mixed)."""

@@ -16,9 +16,9 @@ import os
 
 import numba
 import numpy as np
+from scaling import best, lattice
 
 from powdercloud.mobility import make_mobility
-from scaling import best, lattice
 
 KERNELS = ("paper", "rpy", "none", "rpy-wall")
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import argparse
 
 from powdercloud import facts, setups
-from powdercloud.params import PhysicalParams
-from powdercloud.simulation import Simulation
 from powdercloud.integrators.stability import max_rate
 from powdercloud.method import Method
+from powdercloud.params import PhysicalParams
+from powdercloud.simulation import Simulation
 
 
 def main() -> None:

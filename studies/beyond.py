@@ -218,7 +218,7 @@ def main() -> None:
     args = ap.parse_args()
     specs = {name: load_spec(ROOT / "examples" / f"{name}.toml") for name in ENSEMBLE_STUDIES if name in args.studies}
     if not args.draw_only:
-        for name, spec in specs.items():
+        for spec in specs.values():
             status = run_ensemble(spec, args.runs / spec.name, workers=args.workers, progress=True)
             print(status.table())
         if "large" in args.studies:

@@ -10,8 +10,8 @@ from pathlib import Path
 import gsd.fl
 from typer.testing import CliRunner
 
-from powdercloud.runs import trajectory as rt
 from powdercloud.cli import app
+from powdercloud.runs import trajectory as rt
 
 
 def invoke(*args):

@@ -6,6 +6,7 @@ model only through their protocol (no forces, no mobility)."""
 from __future__ import annotations
 
 import ast
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -216,12 +217,19 @@ def test_figures_share_their_kit_by_public_names(path):
     assert not private_use, f"{path.relative_to(ROOT)} uses {private_use}"
 
 
-LIMITS = {"cli.py": 650, "runs/session.py": 450}
-"""Modules with a tighter bound than every other module's 520 lines."""
+LIMITS = {"cli.py": 345, "runs/session.py": 225}
+"""Modules with another bound than every other module's 280 logical lines."""
+
+
+def _logical_lines(path: Path) -> int:
+    """Statements and docstrings (the NEWLINE tokens), which the formatter's wrapping does not change."""
+    with path.open("rb") as f:
+        return sum(1 for t in tokenize.tokenize(f.readline) if t.type == tokenize.NEWLINE)
 
 
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_module_grows_past_its_bound(path):
-    """Small modules named by concept: a module past its bound holds more than one."""
-    limit = LIMITS.get(str(path.relative_to(ROOT)), 520)
-    assert len(path.read_text().splitlines()) <= limit
+    """Small modules named by concept: a module past its bound holds more than one (about 520 lines as
+    this project writes them)."""
+    limit = LIMITS.get(str(path.relative_to(ROOT)), 280)
+    assert _logical_lines(path) <= limit

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from powdercloud import setups
+from powdercloud.method import Method
 from powdercloud.mobility import make_mobility
 from powdercloud.params import PhysicalParams
 from powdercloud.simulation import simulate
-from powdercloud.method import Method
 
 
 def cloud(dim: int, n: int, seed: int):

@@ -7,13 +7,13 @@ import json
 
 import numpy as np
 import pytest
+from lattices import hex_patch
 
 from powdercloud import runs
-from powdercloud.analysis.runs import analyze_trajectory
 from powdercloud.analysis.order import mean_psi6, psi6
+from powdercloud.analysis.runs import analyze_trajectory
 from powdercloud.campaign import reproduce
 from powdercloud.campaign.summary import load_summary, summary_path, write_summary
-from lattices import hex_patch
 
 SMALL = {"setup": {"n": 150}, "run": {"t_end_ms": 0.3, "frame_interval_ms": 0.003}}
 

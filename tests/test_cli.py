@@ -15,9 +15,12 @@ import numpy as np
 import pytest
 from helpers import chunks, disk_full_at_frame, invoke
 
-from powdercloud.runs import checkpoint as rc, files as rf, observables as ro, trajectory as rt
-from powdercloud.params import PhysicalParams
 from powdercloud.integrators import INTEGRATORS, ExplicitEuler
+from powdercloud.params import PhysicalParams
+from powdercloud.runs import checkpoint as rc
+from powdercloud.runs import files as rf
+from powdercloud.runs import observables as ro
+from powdercloud.runs import trajectory as rt
 from powdercloud.simulation import Trajectory
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

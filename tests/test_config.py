@@ -14,9 +14,9 @@ from powdercloud.config import (
     load_config,
     resolve,
 )
+from powdercloud.integrators import INTEGRATORS, ExplicitEuler
 from powdercloud.mobility import KERNELS
 from powdercloud.runs.manifest import ResolvedRecord
-from powdercloud.integrators import INTEGRATORS, ExplicitEuler
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 

@@ -14,13 +14,13 @@ from lattices import pressed_cluster
 from powdercloud import setups
 from powdercloud.forces import contact_forces
 from powdercloud.integrators import ExplicitEuler, SimulationError
+from powdercloud.integrators.stability import max_rate
+from powdercloud.method import Method
 from powdercloud.mobility import mobility_matrix
 from powdercloud.neighbors import pairs_within
 from powdercloud.params import PhysicalParams
-from powdercloud.state import Configuration
 from powdercloud.simulation import Simulation, simulate
-from powdercloud.integrators.stability import max_rate
-from powdercloud.method import Method
+from powdercloud.state import Configuration
 from powdercloud.validation.references import disk_speedup
 
 default_dt = ExplicitEuler.default_dt

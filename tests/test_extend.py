@@ -5,13 +5,14 @@ manifest says so; shortening, and runs that cannot be continued frame for frame,
 from __future__ import annotations
 
 import json
-import tomllib
 
 import pytest
+import tomllib
 from helpers import chunks, invoke
 
 from powdercloud import runs
-from powdercloud.runs import files as rf, observables as ro
+from powdercloud.runs import files as rf
+from powdercloud.runs import observables as ro
 from powdercloud.runs.errors import RunFolderError
 
 BASE = {"setup.n": 60, "run.frame_interval_ms": 0.005}

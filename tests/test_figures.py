@@ -7,12 +7,11 @@ import math
 
 import numpy as np
 import pytest
-
 from matplotlib.colors import to_rgb, to_rgba
 
 from powdercloud import figures as F
-from powdercloud.analysis.stats import gaussian_fit, linear_fit
 from powdercloud.analysis import angle, heads
+from powdercloud.analysis.stats import gaussian_fit, linear_fit
 from powdercloud.figures import kit
 
 

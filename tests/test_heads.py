@@ -293,7 +293,7 @@ def test_every_groups_front_test_at_once_equals_the_direct_test():
 
 def test_every_heads_shape_at_once_equals_the_direct_shape():
     rng = np.random.default_rng(12)
-    for trial in range(20):
+    for _ in range(20):
         pos = np.round(rng.uniform(0, 60, (300, 2)) * 16) / 16  # ties in x and y
         labels = rng.integers(-1, 8, 300)
         labels[labels == 7] = 6  # a head may be large

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import math
-
 import errno
 import io
 import logging
+import math
 import os
 
 import gsd.fl
@@ -14,11 +13,15 @@ import gsd.hoomd
 import numpy as np
 import pytest
 
-from powdercloud.runs import checkpoint as rc, errors as re_, files as rf, manifest as rm, observables as ro, trajectory as rt
 from powdercloud.params import PhysicalParams
-from powdercloud.state import Configuration
+from powdercloud.runs import checkpoint as rc
+from powdercloud.runs import errors as re_
+from powdercloud.runs import files as rf
+from powdercloud.runs import manifest as rm
+from powdercloud.runs import observables as ro
+from powdercloud.runs import trajectory as rt
 from powdercloud.simulation import Frame
-
+from powdercloud.state import Configuration
 
 # ----------------------------------------------------------------------------- checkpoints
 

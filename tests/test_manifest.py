@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pydantic
 import pytest
 
 from powdercloud import runs
@@ -87,5 +88,5 @@ def test_status_changes_are_methods_that_return_new_records():
     again = stopped.resume()
     assert stopped.state == "interrupted" and again.state == "running" and again.sessions == 2 and again.message is None
     assert again.finish().state == "finished" and again.fail("unstable").message == "unstable"
-    with pytest.raises(Exception):
+    with pytest.raises(pydantic.ValidationError):
         s.state = "finished"  # frozen

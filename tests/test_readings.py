@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from test_heads import hex_columns, hex_patch
 
 from powdercloud.analysis import angle, heads
-from powdercloud.analysis.readings import ALTERNATIVES, DEFAULT, HEAD_OPTIONS, Readings, combinations, speed_half_window
-from test_heads import hex_columns, hex_patch
+from powdercloud.analysis.readings import DEFAULT, HEAD_OPTIONS, Readings, combinations, speed_half_window
 
 
 def test_readings_refuse_what_they_do_not_know():

@@ -15,7 +15,10 @@ import numba
 import pytest
 from helpers import chunks, disk_full_at_frame, invoke
 
-from powdercloud.runs import checkpoint as rc, files as rf, observables as ro, trajectory as rt
+from powdercloud.runs import checkpoint as rc
+from powdercloud.runs import files as rf
+from powdercloud.runs import observables as ro
+from powdercloud.runs import trajectory as rt
 
 # circle, N = 300: 100 frames of 44 steps (about a second idle), long enough to be stopped part-way
 RUN = ["circle", "--n", "300", "--t-end-ms", "0.4", "--frame-interval-ms", "0.004"]

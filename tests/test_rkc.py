@@ -14,10 +14,10 @@ from powdercloud import setups
 from powdercloud.forces import contact_hessian_product
 from powdercloud.integrators import RKC, SimulationError
 from powdercloud.integrators.rkc import beta, damping, rkc_coefficients, stability_polynomial
+from powdercloud.method import Method
 from powdercloud.mobility import mobility_matrix
 from powdercloud.params import PhysicalParams
 from powdercloud.simulation import Simulation
-from powdercloud.method import Method
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 from lattices import hex_patch
 
+from powdercloud.method import Method
 from powdercloud.model import model_velocities
 from powdercloud.params import PhysicalParams
-from powdercloud.state import Configuration
 from powdercloud.simulation import Simulation, simulate
-from powdercloud.method import Method
+from powdercloud.state import Configuration
 
 # --------------------------------------------------------------------------------------------------
 # Eq. (5)

@@ -12,10 +12,10 @@ import pytest
 
 from powdercloud.method import Method
 from powdercloud.mobility import make_mobility
+from powdercloud.mobility.wall_lub import BLEND, MIN_GAP, brenner_normal, gcb_parallel, parallel_mobility, self_mobility
 from powdercloud.params import PhysicalParams
 from powdercloud.simulation import simulate
 from powdercloud.state import Configuration
-from powdercloud.mobility.wall_lub import BLEND, MIN_GAP, brenner_normal, gcb_parallel, parallel_mobility, self_mobility
 
 BRENNER_TABLE = {0.5: 9.2518, 1.0: 3.0361, 1.5: 1.8375, 2.0: 1.4129, 2.5: 1.2220}
 """The drag normal to the wall over Stokes', lambda, at cosh(alpha) = h / a (Brenner 1961, Table 1)."""

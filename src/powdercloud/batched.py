@@ -25,8 +25,9 @@ rounding (tests/test_backends.py).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from functools import lru_cache, partial
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,7 +35,7 @@ from numpy.typing import NDArray
 from .forces import gravity_forces, spring
 from .integrators import MAX_OVERLAP, ExplicitEuler, Integrator, SimulationError
 from .method import Method
-from .mobility.jaxback import require_jax, default_tile, pair_velocities
+from .mobility.jaxback import default_tile, pair_velocities, require_jax
 from .params import PhysicalParams
 from .simulation import Frame, Trajectory, Writer
 from .state import Configuration

@@ -46,9 +46,10 @@ import hashlib
 import importlib
 import math
 import sys
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -158,7 +159,7 @@ class Force:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def from_path(cls, path: str, params: Mapping[str, Any] | None = None) -> "Force":
+    def from_path(cls, path: str, params: Mapping[str, Any] | None = None) -> Force:
         """The force named ``"package.module:function"``, imported.
 
         Raises

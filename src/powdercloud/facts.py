@@ -23,8 +23,9 @@ frontal angle, §4.4 the dimensionless form.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal, Mapping, Union
+from typing import Literal
 
 __all__ = [
     "N",
@@ -141,7 +142,7 @@ def setup_order(name: str) -> int:
 
 # ----------------------------------------------------------------------------- what the paper reports
 
-Value = Union[float, tuple[float, float]]
+Value = float | tuple[float, float]
 """A reported number, or a pair: (low, high) for a range, (mean, std) over the paper's replicas."""
 
 

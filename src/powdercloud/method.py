@@ -12,9 +12,10 @@ or by hand) and handed whole to :class:`~powdercloud.model.Model`,
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any
 
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS
 from .mobility import BACKENDS, DEFAULT_BACKEND, KERNELS

@@ -9,9 +9,9 @@ the stiffness product ``M K u`` of the spectral estimate).  Units are those of p
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,7 +58,7 @@ class Model:
 
     @classmethod
     def for_configuration(cls, config: Configuration, params: PhysicalParams, method: Method | None = None,
-                          forces: Sequence[Force] = ()) -> "Model":
+                          forces: Sequence[Force] = ()) -> Model:
         """The model of ``config`` with the parameters ``params``, the kernel and mobility back end
         (with its options) of ``method`` (default :class:`~powdercloud.method.Method`) and the external
         ``forces`` (:class:`~powdercloud.external.Force`, in SI; none by default)."""

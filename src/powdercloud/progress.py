@@ -12,7 +12,8 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Callable, Iterable, Iterator, Sized, TypeVar
+from collections.abc import Callable, Iterable, Iterator, Sized
+from typing import TypeVar
 
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -119,7 +120,7 @@ class RunProgress:
         self._last = (clock(), 0)
         self._rate = 0.0
 
-    def start(self, t_ms: float, step: int) -> "RunProgress":
+    def start(self, t_ms: float, step: int) -> RunProgress:
         self._last = (self.clock(), step)
         self._rate = 0.0
         self.left.start(t_ms)

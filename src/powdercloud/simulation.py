@@ -7,8 +7,8 @@ Frames fall on exact multiples of the frame interval: the integrator lands on ea
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray

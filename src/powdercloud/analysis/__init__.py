@@ -11,9 +11,9 @@ open are listed in docs/model.md.
 """
 
 from .angle import FrontalAngle, Thickness, frontal_angle, surface_chain, thickness_ratio
-from .replicas import Band, ensemble_band, mean_std, sample_times
 from .front import forefront_index, front_position, front_positions, front_speed, normalized_front_speed, relative_velocities
 from .heads import HeadDetection, HeadShape, density_indices, find_heads, head_shape, measure_heads
+from .replicas import Band, ensemble_band, mean_std, sample_times
 from .runs import RunsAnalysis, analyze_runs
 from .trajectory import front_of, frontal_angle_of, heads_of, thickness_of
 

@@ -43,8 +43,9 @@ options it depends on (:meth:`Readings.only`).
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
-from typing import Any, Iterator, Literal, Mapping, Sequence
+from typing import Any, Literal
 
 from .heads import MERGE_DISTANCE, MIN_HEAD_SIZE
 
@@ -118,13 +119,13 @@ class Readings:
         changed = self.changed()
         return ", ".join(f"{k}={v}" for k, v in changed.items()) or "default"
 
-    def only(self, options: Sequence[str]) -> "Readings":
+    def only(self, options: Sequence[str]) -> Readings:
         """These readings with every option not in ``options`` at its default: the key under which a
         measurement that depends on ``options`` alone is computed once."""
         return replace(DEFAULT, **{name: getattr(self, name) for name in options})
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any]) -> "Readings":
+    def from_mapping(cls, values: Mapping[str, Any]) -> Readings:
         """Readings from names and values (a ``[readings]`` table, ``--reading NAME=VALUE``).
 
         Raises

@@ -18,15 +18,16 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
 from .. import facts
 from ..progress import track
-from . import falling, front, heads, replicas, series
+from . import falling, front, replicas, series
 from .readings import DEFAULT, Readings
 from .stats import gaussian_fit, linear_fit
 from .sweep import as_table, sweep_rows
@@ -300,7 +301,7 @@ class RunsAnalysis:
     examples: dict
 
     @classmethod
-    def from_groups(cls, groups: Sequence[tuple[Sequence[dict], Any]]) -> "RunsAnalysis":
+    def from_groups(cls, groups: Sequence[tuple[Sequence[dict], Any]]) -> RunsAnalysis:
         """The analysis of groups already formed: pairs of (the replicas' :func:`analyze_trajectory`
         results, the Trajectory the group's figures draw; its set-up, a_p and kernel key the group)."""
         per_group: dict[tuple, list[dict]] = {}

@@ -16,8 +16,9 @@ of readings and answers :meth:`RunMeasurements.under`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -251,7 +252,7 @@ class RunMeasurements:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "RunMeasurements":
+    def from_dict(cls, data: Mapping[str, Any]) -> RunMeasurements:
         """The inverse of :meth:`to_dict`."""
         r = lambda changed: Readings.from_mapping(changed)  # noqa: E731
         return cls(

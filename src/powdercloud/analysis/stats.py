@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -143,7 +143,7 @@ def pooled_normality(blocks: Sequence[ArrayLike], multiplicity: ArrayLike, chunk
     return out
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _simulated_critical(n: int, level: float) -> float:
     rng = np.random.default_rng(n)
     d = normal_distance(rng.standard_normal((LILLIEFORS_DRAWS, n)))

@@ -160,7 +160,7 @@ class Heads(Measured):
         """The number of heads."""
         return len(self.heads)
 
-    def reduced(self) -> "Heads":
+    def reduced(self) -> Heads:
         scaled = tuple(dataclasses.replace(h, w_h=h.w_h / self.a_p, l_h=h.l_h / self.a_p) for h in self.heads)
         return dataclasses.replace(super().reduced(), heads=scaled)
 
@@ -226,7 +226,7 @@ Runlike = Union["Trajectory", "Run", str, "os.PathLike[str]"]
 :class:`~powdercloud.runs.Run` or a run folder."""
 
 
-def _trajectory(run: Runlike) -> "Trajectory":
+def _trajectory(run: Runlike) -> Trajectory:
     if hasattr(run, "trajectory") and callable(run.trajectory):  # a Run
         traj = run.trajectory()
     elif hasattr(run, "frames") or isinstance(run, (str, os.PathLike)):
@@ -238,7 +238,7 @@ def _trajectory(run: Runlike) -> "Trajectory":
     return traj
 
 
-def _frame(run: Runlike, frame: int, plane: str) -> tuple["Trajectory", float, NDArray[np.float64], dict[str, float]]:
+def _frame(run: Runlike, frame: int, plane: str) -> tuple[Trajectory, float, NDArray[np.float64], dict[str, float]]:
     """The run's trajectory, the time [s] and positions [a_p] of one of its frames (negative from
     the end), checked against the plane the measurement is made in, and its units."""
     traj = _trajectory(run)

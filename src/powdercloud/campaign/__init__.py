@@ -28,9 +28,10 @@ import fnmatch
 import functools
 import logging
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 from .. import facts
 from ..analysis.readings import DEFAULT, Readings

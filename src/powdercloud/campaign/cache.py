@@ -25,8 +25,8 @@ import json
 import logging
 import multiprocessing
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from .. import __version__
 from ..analysis import angle, front, heads, readings, replicas, series

@@ -14,8 +14,8 @@ under one reading.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -119,7 +119,7 @@ class Case:
             raise RuntimeError(f"case {self.name} has not been measured; call measure_cases first")
         return [m.under(readings) for m in self.measures]
 
-    def subset(self, keep: Callable[[int], bool]) -> "Case":
+    def subset(self, keep: Callable[[int], bool]) -> Case:
         """The replicas whose index passes ``keep`` (the discovery or the confirmation set), measured as here."""
         rows = [k for k, r in enumerate(self.replicas) if keep(r)]
         return replace(self, summaries=[self.summaries[k] for k in rows],

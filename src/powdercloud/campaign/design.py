@@ -3,7 +3,8 @@ as one ensemble (:func:`paper_campaign`; the package docstring says what each pa
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 from .. import facts
 from ..ensemble import EnsembleSpec

@@ -15,8 +15,8 @@ sets them against the Stokes drag and the overdamping the model assumes (:mod:`p
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

@@ -10,7 +10,8 @@ rules are in docs/model.md (Analysis §5).
 from __future__ import annotations
 
 import math
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 

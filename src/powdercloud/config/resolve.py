@@ -9,15 +9,16 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 from .. import facts, setups
 from ..external import Force, ForceError
+from ..facts import paper_sizes
 from ..integrators import get_integrator
 from ..method import Method
 from ..mobility import resolved_options
-from ..facts import paper_sizes
 from ..params import PhysicalParams
 from ..state import Configuration
 from .errors import ConfigError

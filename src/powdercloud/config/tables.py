@@ -10,7 +10,8 @@ runs, ensembles and the command line change a configuration.
 
 from __future__ import annotations
 
-from typing import Any, Iterator, Literal, Mapping
+from collections.abc import Iterator, Mapping
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
@@ -103,7 +104,7 @@ class SetupConfig(_Table):
     _known_setup = field_validator("name")(_one_of(SETUP_NAMES, "set-up"))
 
     @model_validator(mode="after")
-    def _file_needs_path(self) -> "SetupConfig":
+    def _file_needs_path(self) -> SetupConfig:
         if self.name == "file" and not self.path:
             raise ValueError("set-up 'file' needs path = the initial-state file")
         if self.name != "file" and self.path:
@@ -129,7 +130,7 @@ class PhysicsConfig(_Table):
     polydispersity: float = _field(_default("polydispersity"), "Radii uniform in a_p (1 +- this), in [0, 1). Default 0.05.", ge=0, lt=1)
 
     @model_validator(mode="after")
-    def _physical(self) -> "PhysicsConfig":
+    def _physical(self) -> PhysicsConfig:
         self.params()  # PhysicalParams' own checks (e.g. rho_p > rho_f)
         return self
 
@@ -196,7 +197,7 @@ class RunSettings(_Table):
     _known_integrator = field_validator("integrator")(_one_of(INTEGRATORS, "integrator"))
 
     @model_validator(mode="after")
-    def _known_options(self) -> "RunSettings":
+    def _known_options(self) -> RunSettings:
         for what, name, given, allowed in (
             ("integrator", self.integrator, self.integrator_options, get_integrator(self.integrator).options()),
             ("back end", self.backend, self.backend_options, backend_class(self.backend).option_names()),

@@ -31,15 +31,16 @@ import logging
 import math
 import os
 import time
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Callable, Collection, Mapping, Sequence
+from typing import Any
 
 from ..batched import Replica, ReplicaBatch
 from ..config import ConfigError, ResolvedRun
+from ..progress import RunProgress
 from ..runs import DEFAULT_CHECKPOINT_EVERY, RunFolderError, open_run, plan
 from ..runs.files import MANIFEST, RunLock
 from ..runs.manifest import Batch
-from ..progress import RunProgress
 from ..runs.recorder import Progress
 from ..runs.session import lock_folder, open_new, resume_point
 from ..runs.supervise import Recording, StatusBook, StopRequested, ending, run_log, stop_on_signals

@@ -21,8 +21,9 @@ import os
 import socket
 import threading
 import time
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
-from typing import Any, Callable, Collection, Mapping
+from typing import Any
 
 from ..runs import DEFAULT_CHECKPOINT_EVERY, RunFailed, RunFolderError, open_run, resume, start
 from ..runs.files import MANIFEST

@@ -46,9 +46,10 @@ import json
 import math
 import re
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -109,7 +110,7 @@ class Member:
         return {"case": self.case, "replica": self.replica, "seed": self.seed, "overrides": dict(self.overrides)}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "Member":
+    def from_dict(cls, d: Mapping[str, Any]) -> Member:
         return cls(str(d["case"]), int(d["replica"]), int(d["seed"]), dict(d["overrides"]))
 
 
@@ -290,7 +291,7 @@ class EnsembleSpec:
         }
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], source: str = "ensemble") -> "EnsembleSpec":
+    def from_dict(cls, data: Mapping[str, Any], source: str = "ensemble") -> EnsembleSpec:
         """Build from plain data: an ``[ensemble]`` table (or the keys of :meth:`to_dict`), ``base``, ``sweep``."""
         head = dict(data.get("ensemble", {}))
         fields = ("name", "master_seed", "replicas", "executor")

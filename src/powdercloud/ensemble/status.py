@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..progress import format_duration
 from ..runs import RunError, open_run
 from ..runs.files import MANIFEST
-from ..progress import format_duration
 from .spec import Member
 
 __all__ = ["ENSEMBLE_MANIFEST", "MemberStatus", "EnsembleStatus", "read_ensemble", "ensemble_status"]

@@ -3,8 +3,8 @@ files for publication quality) and the front seen from above with its lobes and 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from matplotlib.ticker import MaxNLocator

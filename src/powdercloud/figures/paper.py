@@ -24,8 +24,8 @@ of measured curves are in :mod:`.curves`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 from matplotlib.cm import ScalarMappable

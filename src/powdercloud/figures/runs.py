@@ -5,8 +5,8 @@ folders, draws them and writes ``analysis.json`` (``powdercloud analyze``)."""
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -18,8 +18,17 @@ from ..analysis.sweep import swept, write_csv
 from .curves import fig9a_head_size, fig9b_width_histogram, fig9c_width_vs_radius, fig_front_speed, fig_head_size_vs_speed
 from .falling import fig_falling_cloud
 from .kit import default_behind, figure_formats
-from .paper import (fig2_induced_field, fig3_setups, fig4_circle, fig5b_velocity_vectors, fig6_rectangle, fig7_triangle, fig8_heads,
-                    fig10_frontal_angle, fig_snapshots)
+from .paper import (
+    fig2_induced_field,
+    fig3_setups,
+    fig4_circle,
+    fig5b_velocity_vectors,
+    fig6_rectangle,
+    fig7_triangle,
+    fig8_heads,
+    fig10_frontal_angle,
+    fig_snapshots,
+)
 from .sweep import fig_sweep
 
 __all__ = ["draw_analysis", "report_runs", "SNAPSHOT_FRACTIONS", "CAPTIONS"]

@@ -65,7 +65,6 @@ Everything that determines the future of a run (h, lambda_hat and its vector, co
 
 from __future__ import annotations
 
-
 import math
 from functools import lru_cache
 

@@ -52,7 +52,7 @@ class MobilityOperator(ABC):
     """The kernels this class evaluates: by default those that are functions of the separations alone."""
 
     def __init__(
-        self, radii: ArrayLike, dim: int, kernel: "str | Kernel" = "paper", *, plane: str | None = None, **options: Any
+        self, radii: ArrayLike, dim: int, kernel: str | Kernel = "paper", *, plane: str | None = None, **options: Any
     ) -> None:
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1:
@@ -85,7 +85,7 @@ class MobilityOperator(ABC):
         skip = ("radii", "dim", "kernel", "plane")
         return {p.name: p.default for p in params if p.name not in skip and p.kind is not p.VAR_KEYWORD}
 
-    def subset(self, indices: ArrayLike) -> "MobilityOperator":
+    def subset(self, indices: ArrayLike) -> MobilityOperator:
         """The operator of the particles ``indices`` alone, of the same kind, kernel, plane and options."""
         return type(self)(self.radii[np.asarray(indices)], self.dim, self.kernel, plane=self.plane, **self.options)
 

@@ -10,8 +10,9 @@ contiguous and vectorises.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
-from typing import Any, Callable
+from typing import Any
 
 import numba
 import numpy as np

@@ -15,8 +15,8 @@ multiplication on them.  Branches are written as selects: both keep the pair loo
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numba
 import numpy as np
@@ -183,7 +183,7 @@ WALL_KERNELS: tuple[str, ...] = tuple(name for name, k in KERNELS.items() if k.w
 """The kernels that feel the no-slip slope (each has an operator class of its own: :mod:`.wall`, :mod:`.wall_lub`)."""
 
 
-def free_space_kernel(kernel: "str | Kernel") -> Kernel:
+def free_space_kernel(kernel: str | Kernel) -> Kernel:
     """:func:`get_kernel`, refusing a kernel that feels the slope (it needs a plane: :func:`make_mobility`)."""
     k = get_kernel(kernel)
     if k.wall:
@@ -195,7 +195,7 @@ def free_space_kernel(kernel: "str | Kernel") -> Kernel:
     return k
 
 
-def get_kernel(kernel: "str | Kernel") -> Kernel:
+def get_kernel(kernel: str | Kernel) -> Kernel:
     """The :class:`Kernel` named ``kernel`` (a Kernel is returned as is); a ValueError listing the choices."""
     if isinstance(kernel, Kernel):
         return kernel

@@ -19,7 +19,8 @@ takes it (:class:`~.base.MobilityOperator`), and the kernels that do not feel th
 from __future__ import annotations
 
 import importlib
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 from numpy.typing import ArrayLike
 
@@ -59,7 +60,7 @@ def _serves(backend: str, kernel: Kernel) -> bool:
         return False
 
 
-def backend_class(name: str, kernel: "str | Kernel | None" = None) -> type[MobilityOperator]:
+def backend_class(name: str, kernel: str | Kernel | None = None) -> type[MobilityOperator]:
     """The operator class of back end ``name`` for ``kernel``: the first of its classes that lists the
     kernel; without a kernel, its first class (whose options are the back end's).
 
@@ -90,7 +91,7 @@ def _taken(backend: str, cls: type[MobilityOperator], options: Mapping[str, Any]
     return {key: value for key, value in options.items() if key not in ignored}
 
 
-def resolved_options(backend: str, kernel: "str | Kernel", options: Mapping[str, Any]) -> dict[str, Any]:
+def resolved_options(backend: str, kernel: str | Kernel, options: Mapping[str, Any]) -> dict[str, Any]:
     """The options an operator of ``backend`` and ``kernel`` is made with, as a manifest records them:
     the defaults (those not None) of the class that serves the kernel, updated by the ``options`` it
     takes (none for the wall kernels, whose direct sum has no options)."""
@@ -102,7 +103,7 @@ def resolved_options(backend: str, kernel: "str | Kernel", options: Mapping[str,
 def make_mobility(
     radii: ArrayLike,
     dim: int,
-    kernel: "str | Kernel" = "paper",
+    kernel: str | Kernel = "paper",
     backend: str = DEFAULT_BACKEND,
     *,
     plane: str | None = None,

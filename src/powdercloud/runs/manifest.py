@@ -139,9 +139,9 @@ class Manifest(Record):
         *,
         command: str | None,
         observable_columns: tuple[str, ...],
-        repeats: "Manifest | None" = None,
+        repeats: Manifest | None = None,
         batch: Batch | None = None,
-    ) -> "Manifest":
+    ) -> Manifest:
         """The manifest of a new run, status ``running``.
 
         Parameters
@@ -194,11 +194,11 @@ class Manifest(Record):
 
     # ------------------------------------------------------------------ changing one
 
-    def with_status(self, status: Status) -> "Manifest":
+    def with_status(self, status: Status) -> Manifest:
         """This manifest with another status."""
         return self.model_copy(update={"status": status})
 
-    def extended_to(self, config: RunConfig, resolved: ResolvedRecord) -> "Manifest":
+    def extended_to(self, config: RunConfig, resolved: ResolvedRecord) -> Manifest:
         """This manifest with a later end: ``config`` (its own with another ``run.t_end_ms``) and its
         resolved record, the extension recorded; a finished status becomes interrupted, so that a
         resume continues it."""
@@ -208,7 +208,7 @@ class Manifest(Record):
         record = Extension(at=now(), from_t_end_ms=self.config.run.t_end_ms, to_t_end_ms=config.run.t_end_ms)
         return self.model_copy(update={"config": config, "resolved": resolved, "status": status, "extended": (*self.extended, record)})
 
-    def thinned_to(self, every: int, frames_before: int, frames_after: int) -> "Manifest":
+    def thinned_to(self, every: int, frames_before: int, frames_after: int) -> Manifest:
         """This manifest after its trajectory was thinned to one frame in ``every``."""
         run = self.config.run.model_copy(update={"trajectory_every": every})
         config = self.config.model_copy(update={"run": run})
@@ -254,7 +254,7 @@ class Manifest(Record):
         return self.model_dump(mode="json", exclude_none=False)
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "manifest") -> "Manifest":
+    def from_dict(cls, data: Any, source: str = "manifest") -> Manifest:
         """Validate manifest data (of this format or format 1, which is converted).
 
         Raises

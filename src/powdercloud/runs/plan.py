@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ..config import ConfigError, ResolvedRun, RunConfig, applies_to, apply_overrides, config_from_dict, load_config, resolve
 from ..external import ExternalForces, ForceError

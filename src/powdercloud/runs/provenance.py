@@ -35,7 +35,7 @@ class Environment(Record):
     host: str | None = None
     numba_threads: int | None = None
 
-    def changes_from(self, other: "Environment") -> list[str]:
+    def changes_from(self, other: Environment) -> list[str]:
         """``key old -> new`` for each of what decides the arithmetic (the sources, numpy, numba, Python)
         that differs from ``other``."""
         short = lambda v: v[:12] if isinstance(v, str) and len(v) > 12 else v  # noqa: E731

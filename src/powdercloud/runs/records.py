@@ -17,8 +17,9 @@ A status changes through its methods (:meth:`Status.finish`, :meth:`Status.inter
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from datetime import datetime, timezone
-from typing import Any, Literal, Mapping
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -187,7 +188,7 @@ class ResolvedRecord(Record):
     forces: tuple[ForceRecord, ...] = ()
 
     @classmethod
-    def of(cls, resolved: ResolvedRun) -> "ResolvedRecord":
+    def of(cls, resolved: ResolvedRun) -> ResolvedRecord:
         """The record of a :class:`~powdercloud.config.ResolvedRun`."""
         p, tu = resolved.params, resolved.params.time_unit
         r = resolved.config.run
@@ -265,30 +266,30 @@ class Status(Record):
     finished: str | None = None
 
     @classmethod
-    def start(cls) -> "Status":
+    def start(cls) -> Status:
         """A run started by this process."""
         return cls(state="running", started=now(), pid=os.getpid())
 
-    def _to(self, **fields: Any) -> "Status":
+    def _to(self, **fields: Any) -> Status:
         return self.model_copy(update={**fields, "updated": now()})
 
-    def resume(self) -> "Status":
+    def resume(self) -> Status:
         """Running again, in this process: one more session, no message."""
         return self._to(state="running", pid=os.getpid(), resumed=now(), sessions=self.sessions + 1, message=None)
 
-    def progress(self, frames: int, time_s: float | None, wall_s: float) -> "Status":
+    def progress(self, frames: int, time_s: float | None, wall_s: float) -> Status:
         """The same state, ``frames`` written to ``time_s`` in ``wall_s`` of wall time."""
         return self._to(frames=int(frames), time_s=time_s, wall_s=round(float(wall_s), 3))
 
-    def finish(self) -> "Status":
+    def finish(self) -> Status:
         """Finished now."""
         return self._to(state="finished", finished=now(), message=None)
 
-    def interrupt(self, message: str) -> "Status":
+    def interrupt(self, message: str) -> Status:
         """Stopped before its end (a signal, Ctrl-C, a full disk); it can be resumed."""
         return self._to(state="interrupted", message=message)
 
-    def fail(self, message: str) -> "Status":
+    def fail(self, message: str) -> Status:
         """Stopped because the physics became unstable."""
         return self._to(state="failed", message=message)
 

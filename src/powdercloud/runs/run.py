@@ -12,15 +12,17 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Iterable
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..config import RunConfig
 from ..params import PhysicalParams
+from ..progress import format_duration
 from ..regime import regime
 from ..simulation import Trajectory
 from .checkpoint import latest_checkpoint
@@ -29,7 +31,6 @@ from .files import MANIFEST, OBSERVABLES, TRAJECTORY, RunLock
 from .integrity import inspect_folder
 from .manifest import Environment, Manifest, ResolvedRecord, SetupRecord, State, Status, read_manifest
 from .observables import read_observables
-from ..progress import format_duration
 from .trajectory import gsd_frame_count, read_run
 
 __all__ = ["Run", "open_run", "find_run_folders", "STATES"]
@@ -60,7 +61,7 @@ class Run:
         self.manifest: Manifest = read_manifest(self.path)
         """The manifest as read (:meth:`refresh` reads it again)."""
 
-    def refresh(self) -> "Run":
+    def refresh(self) -> Run:
         """Read the manifest again (the run may have moved on); returns self."""
         self.manifest = read_manifest(self.path)
         return self

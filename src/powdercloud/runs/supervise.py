@@ -19,17 +19,18 @@ import logging
 import math
 import signal
 import threading
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from ..config import ResolvedRun
 from ..front import front_position
 from ..integrators import SimulationError
+from ..progress import RunProgress
 from ..simulation import Simulation
 from .errors import RunError, RunFailed, RunInterrupted
 from .files import RUN_LOG, FolderIdentity
 from .manifest import Environment, Manifest, Status, write_manifest
-from ..progress import RunProgress
 from .recorder import Progress, RunRecorder
 
 __all__ = ["StatusBook", "Recording", "StopRequested", "ending", "supervise", "threads_of", "stop_on_signals", "run_log"]

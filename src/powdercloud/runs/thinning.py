@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import logging
 import os
-import tomllib
 from pathlib import Path
 
 import numpy as np
+import tomllib
 
 from .errors import RunFolderError
 from .files import CONFIG, TRAJECTORY, RunLock, atomic_write

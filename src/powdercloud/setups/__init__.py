@@ -28,10 +28,10 @@ to :func:`powdercloud.runs.start`:
 from __future__ import annotations
 
 from ..state import Configuration
-from .files import check_configuration, configuration_text, from_file
-from .packing import area_fraction, random_packing, random_radii
 from .clouds import box, cap, prism
 from .falling import sphere
+from .files import check_configuration, configuration_text, from_file
+from .packing import area_fraction, random_packing, random_radii
 from .shapes import circle, rectangle, triangle
 
 __all__ = [

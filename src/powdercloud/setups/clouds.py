@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..facts import N, RECTANGLE_LENGTH
+from ..facts import RECTANGLE_LENGTH, N
 from ..params import PhysicalParams
 from ..state import Configuration
 from .packing import random_packing, random_radii

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ..facts import N, RECTANGLE_LENGTH, paper_sizes
+from ..facts import RECTANGLE_LENGTH, N, paper_sizes
 from ..params import PhysicalParams
 from ..state import Configuration
 from .packing import random_packing, random_radii

@@ -6,7 +6,6 @@ Mobilities and speeds are over the free mobility 1 / (6 pi mu a) or the Stokes s
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any
 
