@@ -40,13 +40,16 @@ def main() -> None:
         dt = ExplicitEuler.default_dt(res.plane)
         n_far = np.array([s.observables["n_far"][-1] for s in summaries], float)
         steps = np.array([np.nansum(np.asarray(s.observables["steps"], float)) for s in summaries])
-        stages = np.array([np.nansum(np.asarray(s.observables["steps"], float) * np.asarray(s.observables["stages_per_step"], float))
-                           for s in summaries])
+        stages = np.array(
+            [np.nansum(np.asarray(s.observables["steps"], float) * np.asarray(s.observables["stages_per_step"], float)) for s in summaries]
+        )
         wall = np.array([s.manifest.status.wall_s for s in summaries], float)
         euler = t_end / dt
-        print(f"| {case} | {len(summaries)} | {res.t_end_s * 1e3:g} | {n_far.mean():.0f} ± {n_far.std():.0f} | {euler:.0f} ({dt:g}) | "
-              f"{euler / n_far.mean():.1f}x | {steps.mean():.0f}, {stages.sum() / steps.sum():.1f} | "
-              f"{wall.mean():.0f} s ({wall.min():.0f}–{wall.max():.0f}) |")
+        print(
+            f"| {case} | {len(summaries)} | {res.t_end_s * 1e3:g} | {n_far.mean():.0f} ± {n_far.std():.0f} | {euler:.0f} ({dt:g}) | "
+            f"{euler / n_far.mean():.1f}x | {steps.mean():.0f}, {stages.sum() / steps.sum():.1f} | "
+            f"{wall.mean():.0f} s ({wall.min():.0f}–{wall.max():.0f}) |"
+        )
 
 
 if __name__ == "__main__":

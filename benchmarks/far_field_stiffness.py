@@ -30,9 +30,7 @@ from powdercloud.simulation import Simulation
 def dense_hessian(positions, radii, pairs, wall) -> np.ndarray:
     n, dim = positions.shape
     eye = np.eye(n * dim)
-    return np.stack(
-        [contact_hessian_product(positions, radii, pairs, wall, e.reshape(n, dim)).ravel() for e in eye], axis=1
-    )
+    return np.stack([contact_hessian_product(positions, radii, pairs, wall, e.reshape(n, dim)).ravel() for e in eye], axis=1)
 
 
 def split(positions, radii, kernel, r_c):

@@ -58,7 +58,9 @@ def main() -> None:
     ap.add_argument("--tolerance", type=float, default=1e-4)
     ap.add_argument("--repeat", type=int, default=2)
     ap.add_argument("--threads", type=int, default=os.cpu_count())
-    ap.add_argument("--max-direct", type=int, default=100_000, help="compare with the direct sum over all particles up to this N, over 500 sampled ones above")
+    ap.add_argument(
+        "--max-direct", type=int, default=100_000, help="compare with the direct sum over all particles up to this N, over 500 sampled ones above"
+    )
     ap.add_argument("--scratch", type=Path, default=Path("/tmp"))
     args = ap.parse_args()
     bench = str(Path(__file__).resolve().parent)
@@ -66,8 +68,13 @@ def main() -> None:
     print(f"{os.cpu_count()} cores, OMP_NUM_THREADS = {args.threads}; tolerance {args.tolerance:g}; monolayer, paper kernel")
     for k, py in enumerate(args.python):
         print(f"build {k}: {py}")
-    heads = ["N"] + [f"build {k} [s]" for k in range(len(args.python))] + [f"build 0 / build {k}" for k in range(1, len(args.python))] + \
-            [f"build {k} err vs direct" for k in range(len(args.python))] + ["max diff between builds"]
+    heads = (
+        ["N"]
+        + [f"build {k} [s]" for k in range(len(args.python))]
+        + [f"build 0 / build {k}" for k in range(1, len(args.python))]
+        + [f"build {k} err vs direct" for k in range(len(args.python))]
+        + ["max diff between builds"]
+    )
     print("| " + " | ".join(heads) + " |")
     print("|" + "---|" * len(heads))
     for n in args.sizes:
@@ -79,8 +86,13 @@ def main() -> None:
             res.append(json.loads(done.stdout.strip().splitlines()[-1]))
             vels.append(np.load(out))
         diff = max(float(np.abs(v - vels[0]).max() / np.abs(vels[0]).max()) for v in vels)
-        row = [str(n)] + [f"{r['t']:.3g}" for r in res] + [f"{res[0]['t'] / r['t']:.2f}x" for r in res[1:]] + \
-              [f"{r['err']:.1e}" if r["err"] is not None else "-" for r in res] + [f"{diff:.1e}"]
+        row = (
+            [str(n)]
+            + [f"{r['t']:.3g}" for r in res]
+            + [f"{res[0]['t'] / r['t']:.2f}x" for r in res[1:]]
+            + [f"{r['err']:.1e}" if r["err"] is not None else "-" for r in res]
+            + [f"{diff:.1e}"]
+        )
         print("| " + " | ".join(row) + " |", flush=True)
 
 

@@ -57,17 +57,25 @@ def run(config, params, t_end: float, frames: int, dt: float | None = None, **kw
     rec: list = []
 
     def writer(frame) -> None:
-        rec.append((frame.time, front_position(frame.positions, config.radii, config.plane), frame.max_overlap,
-                    sim.integrator.peak_overlap))
+        rec.append((frame.time, front_position(frame.positions, config.radii, config.plane), frame.max_overlap, sim.integrator.peak_overlap))
 
     t0 = time.perf_counter()
     sim.run(t_end, t_end / frames, writers=[writer])
     wall = time.perf_counter() - t0
     t, x, at_frames, peak = (np.array(c) for c in zip(*rec))
     v = front_speed(t, x)
-    return {"n_far": sim.integrator.n_far, "wall": wall, "t": t, "v": v, "ov_frames": at_frames[1:].max(),
-            "ov_run": peak[1:].max(), "z_end": contact_number(sim.positions, config.radii), "counters": sim.integrator.counters(),
-            "positions": sim.positions, "height": height_profile(sim.positions, config.radii) if config.plane == "xz" else None}
+    return {
+        "n_far": sim.integrator.n_far,
+        "wall": wall,
+        "t": t,
+        "v": v,
+        "ov_frames": at_frames[1:].max(),
+        "ov_run": peak[1:].max(),
+        "z_end": contact_number(sim.positions, config.radii),
+        "counters": sim.integrator.counters(),
+        "positions": sim.positions,
+        "height": height_profile(sim.positions, config.radii) if config.plane == "xz" else None,
+    }
 
 
 def nudged(config: Configuration, size: float, seed: int) -> Configuration:
@@ -111,22 +119,31 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--deltas", type=float, nargs="*", default=[0.04, 0.02, 0.01, 0.005], help="convergence check")
     ap.add_argument("--convergence-case", default="circle:1.0", help="SETUP:A_P_MM of the convergence check")
-    ap.add_argument("--candidates", nargs="*", default=[], metavar="KEY=VALUE",
-                    help="RKC options to test as a new default (e.g. power_stages=4): only the candidate table is printed")
+    ap.add_argument(
+        "--candidates",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="RKC options to test as a new default (e.g. power_stages=4): only the candidate table is printed",
+    )
     args = ap.parse_args()
     if args.candidates:
         candidates(args)
         return
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}, "
-          f"numpy {np.__version__}, numba {numba.__version__}; N = {args.n}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}, "
+        f"numpy {np.__version__}, numba {numba.__version__}; N = {args.n}"
+    )
     warm = setups.circle(60, params=PhysicalParams(), seed=0)
     for name in ("euler", "rkc"):
         Simulation(warm, PhysicalParams(), Method(integrator=name, backend_options=F64)).run(200.0, 100.0)
     Simulation(warm, PhysicalParams(), Method(backend_options={"precision": "mixed"})).run(200.0, 100.0)
     print()
-    print("| set-up | a_p [mm] | t [ms] | Euler dt | far/10^3 t: Euler, RKC | gain evals | gain wall | RMS v_f RKC | RMS v_f Euler dt | "
-          "overlap run: Euler, RKC | overlap frames: Euler, RKC | contacts end: Euler, RKC | RKC steps, stages/step | "
-          "RMS v_f mixed vs f64 | RMS v_f f64 moved 1e-9 | wall f64/mixed |")
+    print(
+        "| set-up | a_p [mm] | t [ms] | Euler dt | far/10^3 t: Euler, RKC | gain evals | gain wall | RMS v_f RKC | RMS v_f Euler dt | "
+        "overlap run: Euler, RKC | overlap frames: Euler, RKC | contacts end: Euler, RKC | RKC steps, stages/step | "
+        "RMS v_f mixed vs f64 | RMS v_f f64 moved 1e-9 | wall f64/mixed |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, a_p_mm, t_ms, params, t_end, config in cases(args):
         dt = ExplicitEuler.default_dt(config.plane)
@@ -150,17 +167,16 @@ def main() -> None:
     params = PhysicalParams(a_p=float(a_p_mm) * 1e-3)
     t_end = FRACTION.get(float(a_p_mm), 1.0) * paper_sizes(float(a_p_mm)).t_end / params.time_unit
     config = setups.make_setup(name, n=args.n, params=params, seed=args.seed)
-    ref = run(config, params, t_end, args.frames, integrator="euler", dt=ExplicitEuler.default_dt(config.plane) / 2,
-              backend_options=F64)
+    ref = run(config, params, t_end, args.frames, integrator="euler", dt=ExplicitEuler.default_dt(config.plane) / 2, backend_options=F64)
     print()
     print(f"convergence ({name}, a_p = {a_p_mm} mm, against Euler at dt/2):")
     print("| delta [a_p] | far-field evaluations | RMS v_f | max position difference at the end [a_p] |")
     print("|---|---|---|---|")
     for delta in args.deltas:
         res = run(config, params, t_end, args.frames, integrator_options={"delta": delta}, backend_options=F64)
-        print(f"| {delta:g} | {res['n_far']:.0f} | {100 * rms(res, ref):.3f} % | "
-              f"{np.abs(res['positions'] - ref['positions']).max():.3g} |", flush=True)
-
+        print(
+            f"| {delta:g} | {res['n_far']:.0f} | {100 * rms(res, ref):.3f} % | {np.abs(res['positions'] - ref['positions']).max():.3g} |", flush=True
+        )
 
 
 def candidates(args) -> None:
@@ -174,26 +190,32 @@ def candidates(args) -> None:
     options = [dict([word.split("=", 1)]) for word in args.candidates]
     options = [{k: float(v) if "." in v or "e" in v.lower() else int(v) for k, v in o.items()} for o in options]
     print()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}; "
-          f"N = {args.n}")
-    print("| set-up | a_p [mm] | t [ms] | candidate | RMS v_f default | RMS v_f candidate | RMS v_f candidate from default | "
-          "spread moved 1e-9 | evaluations: default, candidate | wall candidate/default | height RMS [a_p]: default, candidate, moved 1e-9 | "
-          "passes |")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}; N = {args.n}")
+    print(
+        "| set-up | a_p [mm] | t [ms] | candidate | RMS v_f default | RMS v_f candidate | RMS v_f candidate from default | "
+        "spread moved 1e-9 | evaluations: default, candidate | wall candidate/default | height RMS [a_p]: default, candidate, moved 1e-9 | "
+        "passes |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name, a_p_mm, t_ms, params, t_end, config in cases(args):
-        half = run(config, params, t_end, args.frames, integrator="euler", dt=ExplicitEuler.default_dt(config.plane) / 2,
-                   backend_options=F64)
+        half = run(config, params, t_end, args.frames, integrator="euler", dt=ExplicitEuler.default_dt(config.plane) / 2, backend_options=F64)
         base = run(config, params, t_end, args.frames, backend_options=F64)
         moved = run(nudged(config, 1e-9, args.seed), params, t_end, args.frames, backend_options=F64)
-        heights = lambda r: (float(np.sqrt(np.mean((r["height"] - half["height"]) ** 2)))  # noqa: E731
-                             if r["height"] is not None else float("nan"))
+        heights = lambda r: (
+            float(np.sqrt(np.mean((r["height"] - half["height"]) ** 2)))  # noqa: E731
+            if r["height"] is not None
+            else float("nan")
+        )
         for opt in options:
             cand = run(config, params, t_end, args.frames, integrator_options=opt, backend_options=F64)
             passes = rms(cand, base) <= rms(base, half)  # it moves the result by less than the default's own step error
             label = ", ".join(f"{k}={v}" for k, v in opt.items())
-            print(f"| {name} | {a_p_mm:g} | {t_ms:g} | {label} | {100 * rms(base, half):.2f} % | {100 * rms(cand, half):.2f} % | "
-                  f"{100 * rms(cand, base):.2f} % | {100 * rms(moved, base):.2f} % | {base['n_far']:.0f}, {cand['n_far']:.0f} | {cand['wall'] / base['wall']:.2f} | "
-                  f"{heights(base):.2f}, {heights(cand):.2f}, {heights(moved):.2f} | {'yes' if passes else 'no'} |", flush=True)
+            print(
+                f"| {name} | {a_p_mm:g} | {t_ms:g} | {label} | {100 * rms(base, half):.2f} % | {100 * rms(cand, half):.2f} % | "
+                f"{100 * rms(cand, base):.2f} % | {100 * rms(moved, base):.2f} % | {base['n_far']:.0f}, {cand['n_far']:.0f} | {cand['wall'] / base['wall']:.2f} | "
+                f"{heights(base):.2f}, {heights(cand):.2f}, {heights(moved):.2f} | {'yes' if passes else 'no'} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

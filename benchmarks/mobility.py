@@ -75,8 +75,10 @@ def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}")
     print(f"numpy {np.__version__}, numba {numba.__version__}, pystokes {'installed' if Rbm else 'NOT installed'}")
     print()
-    print("| layout | N | full [ms] | full mixed [ms] | numba [ms] | numpy [ms] | pystokes [ms] | numba pairs/s | numpy/numba | "
-          "pystokes/full | pystokes/full mixed | pystokes/numba | RPY vs PyStokes |")
+    print(
+        "| layout | N | full [ms] | full mixed [ms] | numba [ms] | numpy [ms] | pystokes [ms] | numba pairs/s | numpy/numba | "
+        "pystokes/full | pystokes/full mixed | pystokes/numba | RPY vs PyStokes |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for dim, layout in ((2, "monolayer"), (3, "3D ball")):
         for n in args.sizes:

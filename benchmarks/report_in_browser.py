@@ -29,8 +29,17 @@ document.getElementById('r').onload = function () {{
 }};
 </script></body></html>"""
 
-FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--allow-file-access-from-files"]
+FLAGS = [
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--allow-file-access-from-files",
+]
 
 
 def main() -> int:
@@ -47,10 +56,17 @@ def main() -> int:
         checker.write_text(CHECKER.format(src=report.name))
         try:
             profile = ["--user-data-dir=" + str(Path(tmp) / "profile")]
-            dom = subprocess.run([browser, *FLAGS, *profile, "--virtual-time-budget=20000", "--dump-dom", checker.as_uri()],
-                                 capture_output=True, text=True, timeout=180).stdout
-            subprocess.run([browser, *FLAGS, *profile, "--window-size=1280,1600", f"--screenshot={report.parent / 'report_screenshot.png'}",
-                            report.as_uri()], capture_output=True, timeout=180)
+            dom = subprocess.run(
+                [browser, *FLAGS, *profile, "--virtual-time-budget=20000", "--dump-dom", checker.as_uri()],
+                capture_output=True,
+                text=True,
+                timeout=180,
+            ).stdout
+            subprocess.run(
+                [browser, *FLAGS, *profile, "--window-size=1280,1600", f"--screenshot={report.parent / 'report_screenshot.png'}", report.as_uri()],
+                capture_output=True,
+                timeout=180,
+            )
         finally:
             checker.unlink(missing_ok=True)
     match = re.search(r'<pre id="out">RESULT(.*?)END</pre>', dom, re.S)  # the result, not the script's own text

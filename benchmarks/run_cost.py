@@ -93,11 +93,12 @@ def main() -> None:
     if args.repeat < 1:
         raise SystemExit("--repeat must be at least 1")
     rev = subprocess.run(["git", "rev-parse", "--short", args.baseline], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; one thread per run; N = {args.n}; "
-          f"this tree against {rev}")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; one thread per run; N = {args.n}; this tree against {rev}")
     print()
-    print("| case | wall [s]: before, after | evaluations: before, after | product [ms]: before, after | outside the product [s]: "
-          "before, after | wall / evaluations: before, after | speed-up |")
+    print(
+        "| case | wall [s]: before, after | evaluations: before, after | product [ms]: before, after | outside the product [s]: "
+        "before, after | wall / evaluations: before, after | speed-up |"
+    )
     print("|---|---|---|---|---|---|---|")
     totals = {"before": [0.0, 0.0], "after": [0.0, 0.0]}
     with tempfile.TemporaryDirectory() as tmp:
@@ -109,8 +110,10 @@ def main() -> None:
                 for rep in range(args.repeat):
                     cores = (0, 1) if (k + rep) % 2 == 0 else (1, 0)
                     tag = f"{k}-{rep}"
-                    procs = {"before": side(base / "src", case, args.n, cores[0], Path(tmp) / f"before-{tag}"),
-                             "after": side(ROOT / "src", case, args.n, cores[1], Path(tmp) / f"after-{tag}")}
+                    procs = {
+                        "before": side(base / "src", case, args.n, cores[0], Path(tmp) / f"before-{tag}"),
+                        "after": side(ROOT / "src", case, args.n, cores[1], Path(tmp) / f"after-{tag}"),
+                    }
                     for name, p in procs.items():
                         tries[name].append(result(p))
                 r = {name: median(t) for name, t in tries.items()}
@@ -118,12 +121,17 @@ def main() -> None:
                     totals[name][0] += r[name]["wall"]
                     totals[name][1] += r[name]["outside"]
                 b, a = r["before"], r["after"]
-                spread = "".join(f" ({min(x['ratio'] for x in t):.2f}–{max(x['ratio'] for x in t):.2f})"
-                                 if args.repeat > 1 else "" for t in (tries["before"], tries["after"]))
+                spread = "".join(
+                    f" ({min(x['ratio'] for x in t):.2f}–{max(x['ratio'] for x in t):.2f})" if args.repeat > 1 else ""
+                    for t in (tries["before"], tries["after"])
+                )
                 ratios = f"{b['ratio']:.2f}, {a['ratio']:.2f}" + (f";{spread}" if spread else "")
-                print(f"| {case} | {b['wall']:.0f}, {a['wall']:.0f} | {b['n_far']:.0f}, {a['n_far']:.0f} | "
-                      f"{1e3 * b['t_product']:.2f}, {1e3 * a['t_product']:.2f} | {b['outside']:.0f}, {a['outside']:.0f} | "
-                      f"{ratios} | {b['wall'] / a['wall']:.2f}x |", flush=True)
+                print(
+                    f"| {case} | {b['wall']:.0f}, {a['wall']:.0f} | {b['n_far']:.0f}, {a['n_far']:.0f} | "
+                    f"{1e3 * b['t_product']:.2f}, {1e3 * a['t_product']:.2f} | {b['outside']:.0f}, {a['outside']:.0f} | "
+                    f"{ratios} | {b['wall'] / a['wall']:.2f}x |",
+                    flush=True,
+                )
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=ROOT, capture_output=True)
     (bw, bo), (aw, ao) = totals["before"], totals["after"]

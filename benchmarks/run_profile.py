@@ -63,8 +63,24 @@ def profile(case: str, n: int, tmp: Path) -> collections.Counter:
     setup, a_p = case.split(":")
     raw = tmp / f"{setup}-{a_p}.txt"
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-    cmd = [shutil.which("py-spy") or str(Path(sys.executable).with_name("py-spy")), "record", "--format", "raw", "-r", "100", "-o", str(raw), "--",
-           sys.executable, "-c", CHILD, setup, a_p, str(n), str(tmp / f"run-{setup}-{a_p}")]
+    cmd = [
+        shutil.which("py-spy") or str(Path(sys.executable).with_name("py-spy")),
+        "record",
+        "--format",
+        "raw",
+        "-r",
+        "100",
+        "-o",
+        str(raw),
+        "--",
+        sys.executable,
+        "-c",
+        CHILD,
+        setup,
+        a_p,
+        str(n),
+        str(tmp / f"run-{setup}-{a_p}"),
+    ]
     subprocess.run(cmd, env=env, check=True, capture_output=True)
     counts: collections.Counter = collections.Counter()
     for line in raw.read_text().splitlines():

@@ -90,12 +90,18 @@ def main() -> None:
     args = ap.parse_args()
     rng = np.random.default_rng(0)
     dim = 2 if args.layout == "monolayer" else 3
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}; "
-          f"numpy {np.__version__}, numba {numba.__version__}; layout {args.layout}, kernel {args.kernel}; "
-          f"pystokes {'installed' if Rbm else 'not installed'}")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba threads {numba.get_num_threads()}; "
+        f"numpy {np.__version__}, numba {numba.__version__}; layout {args.layout}, kernel {args.kernel}; "
+        f"pystokes {'installed' if Rbm else 'not installed'}"
+    )
     print()
-    heads = ["N", "direct f64 [s]", "direct mixed [s]", "mixed err"] + [f"fmm {t:g} [s]" for t in args.tolerances] + \
-            [f"fmm {t:g} err" for t in args.tolerances] + ["pystokes [s]"]
+    heads = (
+        ["N", "direct f64 [s]", "direct mixed [s]", "mixed err"]
+        + [f"fmm {t:g} [s]" for t in args.tolerances]
+        + [f"fmm {t:g} err" for t in args.tolerances]
+        + ["pystokes [s]"]
+    )
     print("| " + " | ".join(heads) + " |")
     print("|" + "---|" * len(heads))
     slow = {"double": False, "mixed": False, "pystokes": False}
@@ -181,8 +187,11 @@ def main() -> None:
             # the direct sum is N^2 exactly: its constant from the points above 10^4 (cache effects below)
             c = float(np.median([t / n**2 for n, t in times if n >= 10_000] or [t / n**2 for n, t in times]))
             fitted = (math.exp(log_a) / c) ** (1.0 / (2.0 - slope))
-            print(f"    against the direct {prec} sum: faster from N = {measured or '(beyond the direct range)'} measured, "
-                  f"N = {fitted:.3g} where the fitted laws cross")
+            print(
+                f"    against the direct {prec} sum: faster from N = {measured or '(beyond the direct range)'} measured, "
+                f"N = {fitted:.3g} where the fitted laws cross"
+            )
+
 
 if __name__ == "__main__":
     main()

@@ -31,8 +31,9 @@ def main() -> None:
     params = PhysicalParams(a_p=args.a_p_mm * 1e-3)
     print(f"{'set-up':10s} {'t':>10s} {'max overlap':>12s} {'lambda_max':>11s} {'2/lambda':>9s}")
     for name in args.setups:
-        sim = Simulation(setups.make_setup(name, n=args.n, params=params, seed=1), params,
-                         Method(kernel=args.kernel, dt_s=args.dt * params.time_unit))
+        sim = Simulation(
+            setups.make_setup(name, n=args.n, params=params, seed=1), params, Method(kernel=args.kernel, dt_s=args.dt * params.time_unit)
+        )
         worst = 0.0
 
         def probe(frame) -> None:

@@ -29,19 +29,19 @@ author = "the powdercloud developers"
 copyright = "the powdercloud developers, BSD 3-Clause"
 release = version = powdercloud.__version__
 
-extensions = [
-    "myst_parser",
-    "numpydoc",
-    "sphinx.ext.autodoc",
-    "sphinx_gallery.gen_gallery",
-    "powdercloud_docs",
-]
+extensions = ["myst_parser", "numpydoc", "sphinx.ext.autodoc", "sphinx_gallery.gen_gallery", "powdercloud_docs"]
 
 root_doc = "docs/index"
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 include_patterns = ["README.md", "ARCHITECTURE.md", "CHANGELOG.md", "docs/**"]
-exclude_patterns = ["docs/_build", "docs/campaign", "docs/beyond/cap20000", "docs/tutorials/README.rst",
-                    "docs/auto_tutorials/*.ipynb", "docs/auto_tutorials/*.py"]
+exclude_patterns = [
+    "docs/_build",
+    "docs/campaign",
+    "docs/beyond/cap20000",
+    "docs/tutorials/README.rst",
+    "docs/auto_tutorials/*.ipynb",
+    "docs/auto_tutorials/*.py",
+]
 
 # Broken links fail the build: every cross-reference must resolve (powdercloud_docs turns names
 # outside the package into text), and so must every Markdown link between the pages.

@@ -44,8 +44,12 @@ from powdercloud.runs import read_run
 from powdercloud.runs.files import MANIFEST
 
 ROOT = Path(__file__).resolve().parent.parent
-KERNEL_LABEL = {"paper": "paper (Eq. 3)", "rpy": "RPY, free space", "rpy-wall": "RPY with the no-slip slope",
-                "rpy-wall-lub": "RPY with the slope, exact near it"}
+KERNEL_LABEL = {
+    "paper": "paper (Eq. 3)",
+    "rpy": "RPY, free space",
+    "rpy-wall": "RPY with the no-slip slope",
+    "rpy-wall-lub": "RPY with the slope, exact near it",
+}
 SNAPSHOT_FRACTIONS = (0.0, 0.25, 0.5, 1.0)
 LARGE = ROOT / "docs" / "beyond" / "cap20000"
 LARGE_SETUP, LARGE_OVERRIDES = "cap", {"setup.n": 20000, "run.trajectory_every": 25}
@@ -57,14 +61,19 @@ def front_numbers(res: dict) -> dict:
     t = np.asarray(res["front"]["times"], float)
     v = np.asarray(res["front"]["v_f_over_v_s"], float)
     k = int(np.nanargmax(v))
-    return {"v_start": float(v[0]), "v_peak": float(v[k]), "t_peak_ms": float(t[k] * 1e3), "v_end": float(v[-1]),
-            "x_front_end_a_p": float(res["front"]["x_front"][-1] - res["front"]["x_front"][0])}
+    return {
+        "v_start": float(v[0]),
+        "v_peak": float(v[k]),
+        "t_peak_ms": float(t[k] * 1e3),
+        "v_end": float(v[-1]),
+        "x_front_end_a_p": float(res["front"]["x_front"][-1] - res["front"]["x_front"][0]),
+    }
 
 
 def late_mean(values) -> float:
     """Mean over the second half of the samples (NaN-aware)."""
     v = np.asarray(values, float)
-    return float(np.nanmean(v[len(v) // 2:]))
+    return float(np.nanmean(v[len(v) // 2 :]))
 
 
 def wall_study(root: Path, out: Path, prefix: str = "wall") -> dict:
@@ -89,28 +98,50 @@ def wall_study(root: Path, out: Path, prefix: str = "wall") -> dict:
                 det = heads.find_heads(last)
                 shapes = heads.measure_heads(last, det)
                 main = max(shapes, key=lambda s: s.n_particles) if shapes else None
-                row.update(heads_end=det.n_heads, head_particles_end=det.n_head_particles,
-                           w_h_end=main.w_h if main else None, l_h_end=main.l_h if main else None,
-                           aspect_late=late_mean(res["heads"]["aspect"]))
+                row.update(
+                    heads_end=det.n_heads,
+                    head_particles_end=det.n_head_particles,
+                    w_h_end=main.w_h if main else None,
+                    l_h_end=main.l_h if main else None,
+                    aspect_late=late_mean(res["heads"]["aspect"]),
+                )
                 mask = det.in_head
             else:
-                row.update(phi_f_end=float(res["angle"]["phi_f"][-1]), phi_f_late=late_mean(res["angle"]["phi_f"][1:]),
-                           phi_f_late_std=float(np.nanstd(np.asarray(res["angle"]["phi_f"][1:], float)[10:])),
-                           thickness_ratio_late=late_mean(res["thickness"]["ratio"]),
-                           head_thickness_end=float(res["thickness"]["head"][-1]))
+                row.update(
+                    phi_f_end=float(res["angle"]["phi_f"][-1]),
+                    phi_f_late=late_mean(res["angle"]["phi_f"][1:]),
+                    phi_f_late_std=float(np.nanstd(np.asarray(res["angle"]["phi_f"][1:], float)[10:])),
+                    thickness_ratio_late=late_mean(res["thickness"]["ratio"]),
+                    head_thickness_end=float(res["thickness"]["head"][-1]),
+                )
                 mask = None
             numbers[f"{setup}/{traj.kernel}"] = row
             by_setup.setdefault(setup, []).append((traj, res, mask))
     for setup, items in by_setup.items():
-        curves = [{"times": r["front"]["times"], "mean": r["front"]["v_f_over_v_s"],
-                   "label": KERNEL_LABEL.get(t.kernel, t.kernel)} for t, r, _ in items]
+        curves = [
+            {"times": r["front"]["times"], "mean": r["front"]["v_f_over_v_s"], "label": KERNEL_LABEL.get(t.kernel, t.kernel)} for t, r, _ in items
+        ]
         F.fig_front_speed(curves, out / f"{prefix}_front_speed_{setup}", title=f"Front speed ({setup}, $a_p$ = 5 mm), by kernel")
         plane = items[0][0].config.plane
-        snaps = [{"positions": t.frames[-1].positions, "radii": t.config.radii, "time": t.times[-1], "head": m,
-                  "label": KERNEL_LABEL.get(t.kernel, t.kernel)} for t, _, m in items]
-        F.fig_snapshots(snaps, out / f"{prefix}_snapshots_{setup}", plane=plane, a_p=items[0][0].params.a_p,
-                        behind=60.0 if plane == "xy" else 120.0, columns=1 if plane == "xz" else len(snaps),
-                        suptitle=f"{setup} at the end, by kernel" + (" (blue: head particles)" if plane == "xy" else ""))
+        snaps = [
+            {
+                "positions": t.frames[-1].positions,
+                "radii": t.config.radii,
+                "time": t.times[-1],
+                "head": m,
+                "label": KERNEL_LABEL.get(t.kernel, t.kernel),
+            }
+            for t, _, m in items
+        ]
+        F.fig_snapshots(
+            snaps,
+            out / f"{prefix}_snapshots_{setup}",
+            plane=plane,
+            a_p=items[0][0].params.a_p,
+            behind=60.0 if plane == "xy" else 120.0,
+            columns=1 if plane == "xz" else len(snaps),
+            suptitle=f"{setup} at the end, by kernel" + (" (blue: head particles)" if plane == "xy" else ""),
+        )
     return numbers
 
 
@@ -124,12 +155,21 @@ def cloud_sample(positions: np.ndarray, radii: np.ndarray, time: float) -> tuple
     lc = clouds.lobes_and_clefts(positions, radii)
     _, phi = clouds.slice_angles(positions)
     main = max(found, key=lambda h: h.n_particles) if found else None
-    row = {"t_ms": float(time * 1e3), "heads": len(found), "head_particles": int(mask.sum()),
-           "main_width": main.width if main else None, "main_length": main.length if main else None,
-           "main_height": main.height if main else None, "lobes": len(lc.lobes), "clefts": len(lc.clefts),
-           "lobe_spacing": lc.spacing, "phi_f_mean": float(np.nanmean(phi)) if len(phi) else None,
-           "phi_f_std": float(np.nanstd(phi)) if len(phi) else None, "slices": len(phi),
-           "height_max": float((positions[:, 2] + radii).max())}
+    row = {
+        "t_ms": float(time * 1e3),
+        "heads": len(found),
+        "head_particles": int(mask.sum()),
+        "main_width": main.width if main else None,
+        "main_length": main.length if main else None,
+        "main_height": main.height if main else None,
+        "lobes": len(lc.lobes),
+        "clefts": len(lc.clefts),
+        "lobe_spacing": lc.spacing,
+        "phi_f_mean": float(np.nanmean(phi)) if len(phi) else None,
+        "phi_f_std": float(np.nanstd(phi)) if len(phi) else None,
+        "slices": len(phi),
+        "height_max": float((positions[:, 2] + radii).max()),
+    }
     return row, mask
 
 
@@ -179,26 +219,37 @@ def large_study(folder: Path, out: Path) -> dict:
     ok = np.isfinite(v)
     k = int(np.nanargmax(v)) if ok.any() else 0
     a_p = run.params.a_p
-    row = {"n": run.config.setup.n, "state": run.state, "t_reached_ms": float(t[-1] * 1e3),
-           "t_end_ms": float(run.config.run.t_end_ms), "frames": len(t), "sessions": int(run.status.get("sessions", 1)),
-           "wall_s": float(table["wall_s"][-1]), "evaluations": float(table["n_far"][-1]),
-           "steps": int(np.nansum(table["steps"])), "stages_per_step": float(np.nansum(table["steps"] * table["stages_per_step"])
-                                                                              / np.nansum(table["steps"])),
-           "v_first": float(v[ok][0]) if ok.any() else None, "v_peak": float(v[k]) if ok.any() else None,
-           "t_peak_ms": float(t[k] * 1e3), "v_last": float(v[ok][-1]) if ok.any() else None,
-           "x_front_advance_a_p": float((table["front_x_m"][-1] - table["front_x_m"][0]) / a_p),
-           "peak_overlap_a_p": float(np.nanmax(table["peak_overlap_a_p"]))}
+    row = {
+        "n": run.config.setup.n,
+        "state": run.state,
+        "t_reached_ms": float(t[-1] * 1e3),
+        "t_end_ms": float(run.config.run.t_end_ms),
+        "frames": len(t),
+        "sessions": int(run.status.get("sessions", 1)),
+        "wall_s": float(table["wall_s"][-1]),
+        "evaluations": float(table["n_far"][-1]),
+        "steps": int(np.nansum(table["steps"])),
+        "stages_per_step": float(np.nansum(table["steps"] * table["stages_per_step"]) / np.nansum(table["steps"])),
+        "v_first": float(v[ok][0]) if ok.any() else None,
+        "v_peak": float(v[k]) if ok.any() else None,
+        "t_peak_ms": float(t[k] * 1e3),
+        "v_last": float(v[ok][-1]) if ok.any() else None,
+        "x_front_advance_a_p": float((table["front_x_m"][-1] - table["front_x_m"][0]) / a_p),
+        "peak_overlap_a_p": float(np.nanmax(table["peak_overlap_a_p"])),
+    }
     samples, snaps = [], []
     for frame in traj.frames:
         sample, mask = cloud_sample(frame.positions, traj.config.radii, frame.time * run.params.time_unit)
         samples.append(sample)
-        snaps.append({"positions": frame.positions, "radii": traj.config.radii, "time": frame.time * run.params.time_unit,
-                      "head": mask})
+        snaps.append({"positions": frame.positions, "radii": traj.config.radii, "time": frame.time * run.params.time_unit, "head": mask})
     row["samples"] = samples
     reached = "" if run.state == "finished" else f", run to {row['t_reached_ms']:.3g} of {row['t_end_ms']:g} ms"
     fig_cloud_snapshots(snaps, out / "cloud_cap20000", a_p=a_p)
-    F.fig_front_speed([{"times": t[ok], "mean": v[ok], "label": f"cap, N = {row['n']}"}], out / "cloud_cap20000_front_speed",
-                      title=f"Front speed of the 3D cap, N = {row['n']}{reached}")
+    F.fig_front_speed(
+        [{"times": t[ok], "mean": v[ok], "label": f"cap, N = {row['n']}"}],
+        out / "cloud_cap20000_front_speed",
+        title=f"Front speed of the 3D cap, N = {row['n']}{reached}",
+    )
     return row
 
 
@@ -212,8 +263,13 @@ def main() -> None:
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "ensembles", help="where the ensembles' folders go")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "beyond", help="where numbers.json and the figures go")
     ap.add_argument("--draw-only", action="store_true", help="run nothing; analyse the runs there are")
-    ap.add_argument("--studies", nargs="+", choices=STUDIES, default=["wall", "clouds3d"],
-                    help="which studies to run and draw (default wall clouds3d; large took 8 h 52 min; it continues from its folder, or only draws it when finished)")
+    ap.add_argument(
+        "--studies",
+        nargs="+",
+        choices=STUDIES,
+        default=["wall", "clouds3d"],
+        help="which studies to run and draw (default wall clouds3d; large took 8 h 52 min; it continues from its folder, or only draws it when finished)",
+    )
     ap.add_argument("--workers", type=int, default=None, help="worker processes of the local Dask cluster")
     args = ap.parse_args()
     specs = {name: load_spec(ROOT / "examples" / f"{name}.toml") for name in ENSEMBLE_STUDIES if name in args.studies}

@@ -80,8 +80,11 @@ def obstacle_study(folder: Path, out: Path) -> dict:
     beyond = end[:, 0] > centre[0]
     behind = beyond & (end[:, 0] < centre[0] + 4 * radius)
     numbers = {
-        "n": int(traj.config.n), "t_end_ms": round(float(traj.times[-1] * 1e3), 9), "radius_mm": cyl["radius_mm"],
-        "centre_mm": list(cyl["centre_mm"]), "touched": int(touched.sum()),
+        "n": int(traj.config.n),
+        "t_end_ms": round(float(traj.times[-1] * 1e3), 9),
+        "radius_mm": cyl["radius_mm"],
+        "centre_mm": list(cyl["centre_mm"]),
+        "touched": int(touched.sum()),
         "beyond_at_end": int(beyond.sum()),
         "crossed_the_axis": int(np.sum(beyond & ((end[:, 1] > centre[1]) != started_right))),
         "clear_half_width_behind_mm": float(np.min(np.abs(end[behind, 1] - centre[1])) * 1e3) if behind.any() else None,
@@ -118,8 +121,10 @@ def runout_study(runout: Path, plain: Path, out: Path) -> dict:
     change = _force_params(with_it, "slope_change")
     x0 = change["x0_mm"] * 1e-3
     ratio_sphere = math.sin(math.radians(change["theta2_deg"])) / math.sin(with_it.params.theta)
-    curves, numbers = {}, {"x0_mm": change["x0_mm"], "theta1_deg": with_it.params.theta_deg, "theta2_deg": change["theta2_deg"],
-                           "sphere_speed_ratio": ratio_sphere}
+    curves, numbers = (
+        {},
+        {"x0_mm": change["x0_mm"], "theta1_deg": with_it.params.theta_deg, "theta2_deg": change["theta2_deg"], "sphere_speed_ratio": ratio_sphere},
+    )
     for label, run in (("without run-out", without), ("with run-out", with_it)):
         t, x, v = _front(run)
         late = t >= (1 - LATE) * t[-1]
@@ -153,8 +158,10 @@ def main() -> None:
     if not args.draw_only:
         run_missing(args.runs, {})
     args.out.mkdir(parents=True, exist_ok=True)
-    numbers = {"obstacle": obstacle_study(args.runs / "obstacle", args.out),
-               "runout": runout_study(args.runs / "runout", args.runs / "plain", args.out)}
+    numbers = {
+        "obstacle": obstacle_study(args.runs / "obstacle", args.out),
+        "runout": runout_study(args.runs / "runout", args.runs / "plain", args.out),
+    }
     (args.out / "numbers.json").write_text(json.dumps(json_ready(numbers), indent=1) + "\n")
     print(json.dumps(json_ready(numbers), indent=1))
 

@@ -85,8 +85,10 @@ def plan() -> dict[str, dict]:
         radius0 = setups.sphere(n, params=params).info["R"]
         dt, span = step_bound(n, radius0, params), t_end(n, radius0, params)
         for seed in range(seeds):
-            config = {"setup": {"name": "sphere", "n": n, "seed": seed},
-                      "run": {"t_end_ms": SPANS.get(n, 1) * span * 1e3, "frame_interval_ms": span * 1e3 / FRAMES, "dt_s": dt}}
+            config = {
+                "setup": {"name": "sphere", "n": n, "seed": seed},
+                "run": {"t_end_ms": SPANS.get(n, 1) * span * 1e3, "frame_interval_ms": span * 1e3 / FRAMES, "dt_s": dt},
+            }
             out[f"n{n}-s{seed}"] = config
             if n == CHECK["n"] and seed == CHECK["seed"]:
                 fine = {**config, "run": {**config["run"], "dt_s": dt * CHECK["step_factor"]}}
@@ -133,27 +135,38 @@ def summarise(measured: dict[str, dict]) -> dict:
         f = _followed(m)
         fall, leaked, aspect = f["fall"], f["leaked"], f["aspect"]
         per_run[name] = {
-            "n": n, "radius0": m["radius0"], "speed_initial": falling.initial_speed(m),
+            "n": n,
+            "radius0": m["radius0"],
+            "speed_initial": falling.initial_speed(m),
             "speed_reference": ball_speedup(n, centres),
-            "leaked_at_100": float(np.interp(100.0, fall, leaked)), "leaked_end": float(m["leaked"][-1]),
-            "fall_end": float(fall[-1]), "aspect_at_torus": float(np.interp(at_torus, fall, aspect))
-            if math.isfinite(at_torus) else math.nan, **m["events"],
+            "leaked_at_100": float(np.interp(100.0, fall, leaked)),
+            "leaked_end": float(m["leaked"][-1]),
+            "fall_end": float(fall[-1]),
+            "aspect_at_torus": float(np.interp(at_torus, fall, aspect)) if math.isfinite(at_torus) else math.nan,
+            **m["events"],
         }
     for n in ENSEMBLES:
         rows = [r for k, r in per_run.items() if r["n"] == n and not k.endswith("-fine")]
         if not rows:
             continue
-        per_n[str(n)] = {key: _interval([r[key] for r in rows]) for key in
-                         ("speed_initial", "speed_reference", "leaked_at_100", "leaked_end", "torus_fall", "breakup_fall", "aspect_at_torus")}
+        per_n[str(n)] = {
+            key: _interval([r[key] for r in rows])
+            for key in ("speed_initial", "speed_reference", "leaked_at_100", "leaked_end", "torus_fall", "breakup_fall", "aspect_at_torus")
+        }
         per_n[str(n)]["runs"] = len(rows)
         per_n[str(n)]["broke_up"] = sum(math.isfinite(r["breakup_fall"]) for r in rows)
         per_n[str(n)]["tori"] = sum(math.isfinite(r["torus_fall"]) for r in rows)
     sizes = [int(n) for n in per_n]
     leak = [per_n[str(n)]["leaked_at_100"]["mean"] for n in sizes]
     scaling = float(np.polyfit(np.log(sizes), np.log(leak), 1)[0]) if len(sizes) >= 2 else math.nan
-    return {"fall": FALL, "spans": {str(k): SPANS.get(k, 1) for k in ENSEMBLES},
-            "ensembles": {str(k): v for k, v in ENSEMBLES.items()}, "per_run": per_run, "per_n": per_n,
-            "leak_exponent": scaling}
+    return {
+        "fall": FALL,
+        "spans": {str(k): SPANS.get(k, 1) for k in ENSEMBLES},
+        "ensembles": {str(k): v for k, v in ENSEMBLES.items()},
+        "per_run": per_run,
+        "per_n": per_n,
+        "leak_exponent": scaling,
+    }
 
 
 SERIES = ("times", "fall", "speed", "leaked", "clouds", "aspect", "axis_fraction")
@@ -192,8 +205,9 @@ def draw(root: Path, measured: dict[str, dict], out: Path) -> None:
         for frac in SNAPSHOT_FALLS:
             k = int(np.argmin(np.abs(shown["fall"] - frac * shown["fall"].max())))
             snaps.append({"positions": traj.frames[k].positions, "fall": shown["fall"][k]})
-        fig_falling_cloud(snaps, shown, m["radius0"], title=f"A falling cloud of N = {n} (colours: its clusters; grey: leaked)",
-                          path=out / f"falling_shapes_n{n}")
+        fig_falling_cloud(
+            snaps, shown, m["radius0"], title=f"A falling cloud of N = {n} (colours: its clusters; grey: leaked)", path=out / f"falling_shapes_n{n}"
+        )
     groups = []
     for n in ENSEMBLES:
         ms = [m for k, m in measured.items() if k.startswith(f"n{n}-") and not k.endswith("-fine")]

@@ -12,13 +12,7 @@ from hypothesis import HealthCheck, settings
 
 # numba compiles on first call, so the first example of a property test can take seconds: no deadline.
 # derandomize: the examples are drawn from a fixed seed, so the suite gives the same verdict on every run.
-settings.register_profile(
-    "powdercloud",
-    deadline=None,
-    max_examples=25,
-    suppress_health_check=[HealthCheck.too_slow],
-    derandomize=True,
-)
+settings.register_profile("powdercloud", deadline=None, max_examples=25, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 settings.load_profile("powdercloud")
 
 # the campaign's report caches its measurements (powdercloud.campaign.cache); the tests keep theirs apart

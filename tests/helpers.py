@@ -23,10 +23,7 @@ def chunks(path: Path) -> list[dict[str, bytes]]:
     """Every chunk of every frame of a GSD file, as bytes."""
     with gsd.fl.open(str(path), "r") as f:
         names = f.find_matching_chunk_names("")
-        return [
-            {n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)}
-            for i in range(f.nframes)
-        ]
+        return [{n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)} for i in range(f.nframes)]
 
 
 def disk_full_at_frame(monkeypatch, k: int) -> None:

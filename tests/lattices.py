@@ -26,8 +26,6 @@ def pressed_cluster(plane: str, n: int, seed: int) -> Configuration:
         pos = hex_patch(n, 1.9)
     else:
         rows = 6
-        pos = np.array(
-            [[1.9 * c + 0.95 * (r % 2), 0.95 + 1.9 * math.sqrt(3) / 2 * r] for r in range(rows) for c in range(n // rows)]
-        )
+        pos = np.array([[1.9 * c + 0.95 * (r % 2), 0.95 + 1.9 * math.sqrt(3) / 2 * r] for r in range(rows) for c in range(n // rows)])
     pos = pos + rng.uniform(-0.03, 0.03, pos.shape)
     return Configuration(pos, rng.uniform(0.95, 1.05, len(pos)), plane)

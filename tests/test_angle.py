@@ -84,14 +84,16 @@ def test_raised_nose_leaves_the_particles_below_out():
 
 
 def test_chain_rule_takes_the_outermost_higher_neighbour_and_stops_at_the_top():
-    pos = np.array([
-        [0.0, 0.0],  # the start, given explicitly
-        [math.sqrt(3), 1.0],  # A: 30 deg, r = 2
-        [0.0, 2.0],  # B: 90 deg, r = 2
-        [-math.sqrt(3), 1.0],  # C: 150 deg, r = 2
-        [6.0, 0.5],  # D: furthest ahead, isolated
-        [0.5, -1.0],  # below the start: never taken
-    ])
+    pos = np.array(
+        [
+            [0.0, 0.0],  # the start, given explicitly
+            [math.sqrt(3), 1.0],  # A: 30 deg, r = 2
+            [0.0, 2.0],  # B: 90 deg, r = 2
+            [-math.sqrt(3), 1.0],  # C: 150 deg, r = 2
+            [6.0, 0.5],  # D: furthest ahead, isolated
+            [0.5, -1.0],  # below the start: never taken
+        ]
+    )
     chain = angle.surface_chain(pos, start=0)
     # from the start: A (smallest angle among higher neighbours within 3); from A: B (C is not higher);
     # from B: nothing higher within 3 a_p

@@ -15,9 +15,36 @@ import powdercloud
 
 ROOT = Path(powdercloud.__file__).parent
 
-ENGINE = {"facts", "progress", "state", "params", "setups", "forces", "external", "neighbors", "mobility", "method", "model", "integrators",
-          "simulation", "config", "front", "batched", "regime"}
-LAYER = {**{m: 0 for m in ENGINE}, "runs": 1, "ensemble": 1.5, "analysis": 2, "figures": 3, "campaign": 3.5, "validation": 3.5, "cli": 4, "__main__": 5}
+ENGINE = {
+    "facts",
+    "progress",
+    "state",
+    "params",
+    "setups",
+    "forces",
+    "external",
+    "neighbors",
+    "mobility",
+    "method",
+    "model",
+    "integrators",
+    "simulation",
+    "config",
+    "front",
+    "batched",
+    "regime",
+}
+LAYER = {
+    **{m: 0 for m in ENGINE},
+    "runs": 1,
+    "ensemble": 1.5,
+    "analysis": 2,
+    "figures": 3,
+    "campaign": 3.5,
+    "validation": 3.5,
+    "cli": 4,
+    "__main__": 5,
+}
 
 
 def _part(module: str) -> str:
@@ -86,7 +113,7 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
         path.append(node)
         for nxt in sorted(graph.get(node, ())):
             if state.get(nxt) == 1:
-                return path[path.index(nxt):] + [nxt]
+                return path[path.index(nxt) :] + [nxt]
             if nxt not in state and (found := visit(nxt)):
                 return found
         path.pop()
@@ -119,10 +146,16 @@ def test_integrators_see_the_model_only_through_their_protocol(path):
         assert _part(module) not in ("forces", "mobility", "model"), f"integrators/{path.name} imports {module}"
     tree = ast.parse(path.read_text())
     parts = {"mobility", "radii", "wall", "gravity"}
-    reached = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Attribute)
-               and n.value.attr == "model" and n.attr in parts}
-    reached |= {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
-                and n.value.id in ("model", "m") and n.attr in parts}
+    reached = {
+        n.attr
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Attribute) and n.value.attr == "model" and n.attr in parts
+    }
+    reached |= {
+        n.attr
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.value.id in ("model", "m") and n.attr in parts
+    }
     assert not reached, f"integrators/{path.name} reaches into the model's {', '.join(sorted(reached))}"
 
 
@@ -175,8 +208,14 @@ def _manifest_key_reads(tree: ast.AST) -> list[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.Constant) and isinstance(node.slice.value, str):
             target = node.value
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "get" and node.args
-              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "get"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
             target = node.func.value
         else:
             continue
@@ -188,12 +227,14 @@ def _manifest_key_reads(tree: ast.AST) -> list[str]:
 
 def test_the_key_read_rule_finds_key_reads():
     assert _manifest_key_reads(ast.parse('run.manifest["config"]; m = manifest.get("status"); run.status["wall_s"]')) == [
-        "run.manifest['config'] (line 1)", "manifest.get('status') (line 1)", "run.status['wall_s'] (line 1)"]
+        "run.manifest['config'] (line 1)",
+        "manifest.get('status') (line 1)",
+        "run.status['wall_s'] (line 1)",
+    ]
     assert not _manifest_key_reads(ast.parse('meta["manifest"]; table["status"]; run.status.wall_s'))
 
 
-@pytest.mark.parametrize("path", [p for p in SOURCES if p.relative_to(ROOT) != Path("runs/manifest.py")],
-                         ids=lambda p: str(p.relative_to(ROOT)))
+@pytest.mark.parametrize("path", [p for p in SOURCES if p.relative_to(ROOT) != Path("runs/manifest.py")], ids=lambda p: str(p.relative_to(ROOT)))
 def test_only_the_manifest_module_reads_a_manifest_by_key(path):
     """Everything else reads the typed records (:mod:`powdercloud.runs.manifest`)."""
     assert not _manifest_key_reads(ast.parse(path.read_text()))
@@ -212,8 +253,13 @@ def test_figures_share_their_kit_by_public_names(path):
             private = [a.name for a in node.names if a.name.startswith("_") and not (a.name.startswith("__") and a.name.endswith("__"))]
             assert not private, f"{path.relative_to(ROOT)} imports private {private} from {node.module}"
             modules.update(a.asname or a.name for a in node.names)
-    private_use = sorted({f"{n.value.id}.{n.attr}" for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
-                          and n.value.id in modules and n.attr.startswith("_")})
+    private_use = sorted(
+        {
+            f"{n.value.id}.{n.attr}"
+            for n in ast.walk(tree)
+            if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.value.id in modules and n.attr.startswith("_")
+        }
+    )
     assert not private_use, f"{path.relative_to(ROOT)} uses {private_use}"
 
 

@@ -23,8 +23,17 @@ def campaign(tmp_path_factory):
     """Two sizes x three set-ups x (2 discovery + 1 confirmation replicas), plus the no-drag controls and explicit
     Euler, N = 150, 0.3 ms."""
     root = tmp_path_factory.mktemp("campaign")
-    result = reproduce(replicas=2, confirmation=1, diagnostics=False, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs",
-                       summaries_dir=root / "summaries", report_dir=root / "docs", workers=2)
+    result = reproduce(
+        replicas=2,
+        confirmation=1,
+        diagnostics=False,
+        sizes=[2.5, 5.0],
+        base=SMALL,
+        runs_dir=root / "runs",
+        summaries_dir=root / "summaries",
+        report_dir=root / "docs",
+        workers=2,
+    )
     return root, result
 
 
@@ -70,8 +79,17 @@ def test_campaign_runs_each_member_once_and_picks_up_from_summaries(campaign):
     assert len(members) == 2 * 3 * 3 + 3 * 2 + 2 * 2 and result.ran == len(members) and not result.failed
     for m in members:
         assert summary_path(root / "summaries", m.key).exists()
-    again = reproduce(replicas=2, confirmation=1, diagnostics=False, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs2",
-                      summaries_dir=root / "summaries", report_dir=root / "docs2", workers=1)
+    again = reproduce(
+        replicas=2,
+        confirmation=1,
+        diagnostics=False,
+        sizes=[2.5, 5.0],
+        base=SMALL,
+        runs_dir=root / "runs2",
+        summaries_dir=root / "summaries",
+        report_dir=root / "docs2",
+        workers=1,
+    )
     assert again.ran == 0 and again.summarised == len(members)
     assert not (root / "runs2").exists()  # nothing was run: every member had its summary
     controls = [m for m in members if m.overrides.get("run.kernel") == "none"]
@@ -90,8 +108,17 @@ def test_the_report_tests_every_claim_under_every_combination_of_readings_and_em
     md, page, grid = (docs / "report.md").read_text(), (docs / "report.html").read_text(), (docs / "report_grid.md").read_text()
     data = json.loads((docs / "report.json").read_text())
     keys = {r["key"] for r in data["rows"]}
-    for key in ("circle-vf-range-5", "rectangle-heads-2.5", "triangle-phi-end-5", "circle-w-over-l-5", "triangle-head-tail-2.5",
-                "circle-one-head-2.5", "rectangle-gauss-5", "triangle-phi-spread-5", "triangle-phi-start-median-5"):
+    for key in (
+        "circle-vf-range-5",
+        "rectangle-heads-2.5",
+        "triangle-phi-end-5",
+        "circle-w-over-l-5",
+        "triangle-head-tail-2.5",
+        "circle-one-head-2.5",
+        "rectangle-gauss-5",
+        "triangle-phi-spread-5",
+        "triangle-phi-start-median-5",
+    ):
         assert key in keys, key
     words = {"agree", "differ", "inconclusive", "reading-dependent"}
     for row in data["rows"]:
@@ -117,13 +144,22 @@ def test_the_report_tests_every_claim_under_every_combination_of_readings_and_em
     assert all(d["pairs"] == 2 for d in data["integrator_effect"])
     assert {v["claim"] for vs in data["step_verdicts"].values() for v in vs} >= {"rectangle-heads", "triangle-phi-end"}
     meaning = {m["a_p_mm"]: m for m in data["physical_meaning"]}
-    assert meaning[5.0]["re_s"] > 1e4 and meaning[5.0]["tau_p"] > 1.0 and meaning[5.0]["st_f"] > 1.0  # Stokes drag and no inertia are far from true here
-    for section in ("## The paper's claims", "## Checks that cannot fail", "## Does the method shape the head?", "## What the confirmation changed",
-                    "## What the numbers mean physically", "## The readings of the paper's words", "## Rows the replicas do not resolve",
-                    "Rules and readings: hash"):
+    assert (
+        meaning[5.0]["re_s"] > 1e4 and meaning[5.0]["tau_p"] > 1.0 and meaning[5.0]["st_f"] > 1.0
+    )  # Stokes drag and no inertia are far from true here
+    for section in (
+        "## The paper's claims",
+        "## Checks that cannot fail",
+        "## Does the method shape the head?",
+        "## What the confirmation changed",
+        "## What the numbers mean physically",
+        "## The readings of the paper's words",
+        "## Rows the replicas do not resolve",
+        "Rules and readings: hash",
+    ):
         assert section in md
     assert "## heads at t_end (5 mm)" in grid and "aggregation=flow, min_head=1" in grid
-    assert page.count("data:image/png;base64,") >= 10 and "<img" in page and "src=\"report_figures" not in page
+    assert page.count("data:image/png;base64,") >= 10 and "<img" in page and 'src="report_figures' not in page
     for name in ("psi6_heads.png", "speed_scaled_circle.png", "fig05a_front_speed_circle.png", "fig10_frontal_angle.png", "early_phi.png"):
         assert (docs / "report_figures" / name).stat().st_size > 1000
     assert "*Fig. 4: the circle" in md and "<figcaption>Fig. 10: (a)" in page  # every figure has its caption
@@ -135,8 +171,18 @@ def test_the_report_is_rebuilt_from_the_summaries_under_other_base_readings(camp
     from powdercloud.analysis.readings import Readings
 
     root, _ = campaign
-    again = reproduce(replicas=2, confirmation=1, diagnostics=False, sizes=[2.5, 5.0], base=SMALL, runs_dir=root / "runs3",
-                      summaries_dir=root / "summaries", report_dir=root / "docs3", run=False, readings=Readings(min_head=1))
+    again = reproduce(
+        replicas=2,
+        confirmation=1,
+        diagnostics=False,
+        sizes=[2.5, 5.0],
+        base=SMALL,
+        runs_dir=root / "runs3",
+        summaries_dir=root / "summaries",
+        report_dir=root / "docs3",
+        run=False,
+        readings=Readings(min_head=1),
+    )
     assert again.ran == 0 and not (root / "runs3").exists()
     heads = next(r for r in again.report["rows"] if r["key"] == "rectangle-heads-5")
     assert heads["grid"][0]["readings"] == {"min_head": 1} and len(heads["grid"]) == 32

@@ -29,9 +29,16 @@ def replica(v=None, heads=None, final=None, phi=None, chain=None, ratio=None) ->
     if heads is not None:
         count, w, aspect = heads
         f = final if final is not None else np.full(15, 12.0)
-        out.heads[HEAD_KEY] = (HeadSeries(np.asarray(count, np.int64), np.asarray(count, np.int64) * 100, np.asarray(w, float),
-                                          np.asarray(w, float) / np.asarray(aspect, float), np.asarray(aspect, float)),
-                               FinalHeads(len(f), np.asarray(f, float), np.asarray(f, float) / 4, np.full(len(f), 20)))
+        out.heads[HEAD_KEY] = (
+            HeadSeries(
+                np.asarray(count, np.int64),
+                np.asarray(count, np.int64) * 100,
+                np.asarray(w, float),
+                np.asarray(w, float) / np.asarray(aspect, float),
+                np.asarray(aspect, float),
+            ),
+            FinalHeads(len(f), np.asarray(f, float), np.asarray(f, float) / 4, np.full(len(f), 20)),
+        )
     if phi is not None:
         at = np.concatenate([[0.0], S])
         length = np.full(len(at), 5) if chain is None else np.asarray(chain)
@@ -64,14 +71,14 @@ def speeds(start: float, peak: float, end: float, spread: float, n: int = 20, se
     return [replica(v=shape * (1 + g.normal(0, spread)) + g.normal(0, noise, len(T))) for _ in range(n)]
 
 
-@pytest.mark.parametrize("peak, end, spread, n, expected", [(70, 30, 0.02, 20, V.AGREE), (45, 30, 0.02, 20, V.DIFFER),
-                                                            (59.5, 30, 0.2, 5, V.INCONCLUSIVE)])
+@pytest.mark.parametrize(
+    "peak, end, spread, n, expected", [(70, 30, 0.02, 20, V.AGREE), (45, 30, 0.02, 20, V.DIFFER), (59.5, 30, 0.2, 5, V.INCONCLUSIVE)]
+)
 def test_the_circles_speed_range(peak, end, spread, n, expected):
     assert word("circle-vf-range", case("circle", speeds(50, peak, end, spread, n))) == expected
 
 
-@pytest.mark.parametrize("start, peak, end, n, expected", [(50, 70, 30, 20, V.AGREE), (70, 70, 30, 20, V.DIFFER),
-                                                           (50, 55, 30, 4, V.INCONCLUSIVE)])
+@pytest.mark.parametrize("start, peak, end, n, expected", [(50, 70, 30, 20, V.AGREE), (70, 70, 30, 20, V.DIFFER), (50, 55, 30, 4, V.INCONCLUSIVE)])
 def test_rise_then_fall_needs_a_rise_beyond_the_margin(start, peak, end, n, expected):
     """A curve whose peak is its earliest resolvable speed (no rise) is differ, not agree: the rise
     arm compares with that speed by a margin, so it can fail."""
@@ -98,8 +105,7 @@ def test_the_spread_across_replicas(spread, expected):
 # ----------------------------------------------------------------------------- heads
 
 
-def head_runs(counts, aspect=4.0, w0=60.0, n: int = 20, seed: int = 0, aspect_noise: float = 0.1, grow: bool = False,
-              w_noise: float = 1.0):
+def head_runs(counts, aspect=4.0, w0=60.0, n: int = 20, seed: int = 0, aspect_noise: float = 0.1, grow: bool = False, w_noise: float = 1.0):
     g = rng(seed)
     out = []
     for k in range(n):
@@ -110,8 +116,9 @@ def head_runs(counts, aspect=4.0, w0=60.0, n: int = 20, seed: int = 0, aspect_no
     return out
 
 
-@pytest.mark.parametrize("counts, n, expected", [(1, 20, V.AGREE), (2, 20, V.DIFFER),
-                                                  ([[1] * 17 + [2] * 3, [1] * 20, [1] * 20, [1] * 15 + [2] * 5], 4, V.INCONCLUSIVE)])
+@pytest.mark.parametrize(
+    "counts, n, expected", [(1, 20, V.AGREE), (2, 20, V.DIFFER), ([[1] * 17 + [2] * 3, [1] * 20, [1] * 20, [1] * 15 + [2] * 5], 4, V.INCONCLUSIVE)]
+)
 def test_one_head(counts, n, expected):
     assert word("circle-one-head", case("circle", head_runs(counts, n=n))) == expected
 
@@ -186,8 +193,10 @@ def test_the_median_initial_angle_resists_outlying_chains():
     assert word("triangle-phi-start", c) != V.AGREE and word("triangle-phi-start-median", c) == V.AGREE
 
 
-@pytest.mark.parametrize("start, end, late, n, expected", [(90.0, 60.0, 1.0, 20, V.AGREE), (90.0, 80.0, 1.0, 20, V.DIFFER),
-                                                           (50.0, 60.0, 1.0, 20, V.DIFFER), (90.0, 66.0, 10.0, 5, V.INCONCLUSIVE)])
+@pytest.mark.parametrize(
+    "start, end, late, n, expected",
+    [(90.0, 60.0, 1.0, 20, V.AGREE), (90.0, 80.0, 1.0, 20, V.DIFFER), (50.0, 60.0, 1.0, 20, V.DIFFER), (90.0, 66.0, 10.0, 5, V.INCONCLUSIVE)],
+)
 def test_the_angle_approaches_sixty_from_above(start, end, late, n, expected):
     """From below (50° rising to 60°) is differ: the rule tests the approach from above, not only the level."""
     assert word("triangle-phi-end", case("triangle", angle_runs(start, end, late, n=n))) == expected
@@ -205,9 +214,22 @@ def test_head_and_tail(ratio, noise, n, expected):
 
 def test_every_rule_has_a_test_here():
     """A rule added to CLAIMS without a test of its three words here fails this."""
-    tested = {"circle-vf-range", "circle-vf-trend", "rectangle-vf-trend", "circle-vf-spread", "circle-one-head", "circle-w-over-l",
-              "circle-shrinks", "rectangle-heads", "rectangle-gauss", "triangle-phi-start", "triangle-phi-start-median", "triangle-phi-end",
-              "triangle-phi-spread", "triangle-head-tail"}
+    tested = {
+        "circle-vf-range",
+        "circle-vf-trend",
+        "rectangle-vf-trend",
+        "circle-vf-spread",
+        "circle-one-head",
+        "circle-w-over-l",
+        "circle-shrinks",
+        "rectangle-heads",
+        "rectangle-gauss",
+        "triangle-phi-start",
+        "triangle-phi-start-median",
+        "triangle-phi-end",
+        "triangle-phi-spread",
+        "triangle-head-tail",
+    }
     rule = lambda c: c.measure.__qualname__  # noqa: E731  (the speed range and the spread are one rule each, made per set-up)
     assert {rule(c) for c in C.CLAIMS} == {rule(c) for c in C.CLAIMS if c.key in tested}
 
@@ -251,7 +273,9 @@ def test_the_tolerance_column_says_whether_a_verdict_survives_half_and_one_and_a
 
 
 def test_rules_without_a_tolerance_say_so():
-    row = C.evaluate(next(c for c in C.CLAIMS if c.key == "triangle-phi-spread"), case("triangle", everywhere(angle_runs(90.0, 60.0, 1.0), "triangle")))
+    row = C.evaluate(
+        next(c for c in C.CLAIMS if c.key == "triangle-phi-spread"), case("triangle", everywhere(angle_runs(90.0, 60.0, 1.0), "triangle"))
+    )
     assert row.tolerance == "none"
 
 

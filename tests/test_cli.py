@@ -27,12 +27,10 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SMALL = ["--n", "60", "--t-end-ms", "0.02", "--frame-interval-ms", "0.002", "--quiet"]  # 11 frames
 
 
-
 def ok(*args):
     result = invoke(*args)
     assert result.exit_code == 0, (result.stdout, result.stderr, result.exception)
     return result
-
 
 
 @pytest.fixture(scope="module")
@@ -105,8 +103,15 @@ def test_dry_run_of_the_bare_command_is_the_papers_circle():
     assert "circle (plane xy), N = 2000" in text
     assert "a_p = 5 mm" in text and "t_end = 5 ms" in text
     # every resolved parameter, the physics included
-    for words in ("rho_p = 20 kg/m^3", "mu = 1.82e-05 Pa s", "k_n = 10 N/m", "theta = 45 deg", "gamma = 0.0004611",
-                  "precision = mixed", "integrator rkc"):
+    for words in (
+        "rho_p = 20 kg/m^3",
+        "mu = 1.82e-05 Pa s",
+        "k_n = 10 N/m",
+        "theta = 45 deg",
+        "gamma = 0.0004611",
+        "precision = mixed",
+        "integrator rkc",
+    ):
         assert words in text
     assert "runs/circle-5mm-seed0" in text
 
@@ -114,10 +119,21 @@ def test_dry_run_of_the_bare_command_is_the_papers_circle():
 def test_set_gives_any_field_as_its_flag_does():
     """``--set TABLE.FIELD=VALUE`` reads the value as TOML (a bare word is a string) and resolves
     exactly as the field's own flag."""
-    by_flags = ok("run", "triangle", "--rho-p", "2000", "--kernel", "rpy", "--n", "300", "--backend-option", "precision=double",
-                  "--dry-run").stdout
-    by_set = ok("run", "--set", "setup.name=triangle", "--set", "physics.rho_p=2000", "--set", "run.kernel='rpy'",
-                "--set", "setup.n=300", "--set", 'run.backend_options={precision = "double"}', "--dry-run").stdout
+    by_flags = ok("run", "triangle", "--rho-p", "2000", "--kernel", "rpy", "--n", "300", "--backend-option", "precision=double", "--dry-run").stdout
+    by_set = ok(
+        "run",
+        "--set",
+        "setup.name=triangle",
+        "--set",
+        "physics.rho_p=2000",
+        "--set",
+        "run.kernel='rpy'",
+        "--set",
+        "setup.n=300",
+        "--set",
+        'run.backend_options={precision = "double"}',
+        "--dry-run",
+    ).stdout
     assert by_set == by_flags and "rho_p = 2000 kg/m^3" in by_set and "precision = double" in by_set
 
 
@@ -125,8 +141,7 @@ def test_set_gives_any_field_as_its_flag_does():
 
 
 @pytest.mark.parametrize(
-    "setup, extra, plane",
-    [("circle", [], "xy"), ("rectangle", ["--reading", "full"], "xy"), ("triangle", ["--aspect", "front"], "xz")],
+    "setup, extra, plane", [("circle", [], "xy"), ("rectangle", ["--reading", "full"], "xy"), ("triangle", ["--aspect", "front"], "xz")]
 )
 def test_each_setup_runs_and_reads_back(tmp_path, setup, extra, plane):
     out = tmp_path / setup
@@ -181,8 +196,16 @@ def test_each_setup_runs_and_reads_back(tmp_path, setup, extra, plane):
     np.testing.assert_allclose(traj.radii * 2, d, rtol=1e-14)
 
     info = ok("info", out).stdout
-    for text in (f"{setup} (plane {plane}), N = 60", "a_p        5 mm", "gamma = 0.0004611", "status     finished",
-                 "11 of 11 written", "t = 0.02 / 0.02 ms (100%)", "v_f =", "wall time"):
+    for text in (
+        f"{setup} (plane {plane}), N = 60",
+        "a_p        5 mm",
+        "gamma = 0.0004611",
+        "status     finished",
+        "11 of 11 written",
+        "t = 0.02 / 0.02 ms (100%)",
+        "v_f =",
+        "wall time",
+    ):
         assert text in info, text
 
 
@@ -272,8 +295,22 @@ def test_disk_full_loses_nothing_and_resumes_bit_for_bit(circle_run, tmp_path, m
 def test_unstable_run_fails_with_status_1(tmp_path):
     out = tmp_path / "unstable"
     result = invoke(
-        "run", "triangle", "--n", "60", "--t-end-ms", "0.05", "--frame-interval-ms", "0.05",
-        "--integrator", "euler", "--dt", "5e-6", "--force", "--quiet", "--out", out,
+        "run",
+        "triangle",
+        "--n",
+        "60",
+        "--t-end-ms",
+        "0.05",
+        "--frame-interval-ms",
+        "0.05",
+        "--integrator",
+        "euler",
+        "--dt",
+        "5e-6",
+        "--force",
+        "--quiet",
+        "--out",
+        out,
     )
     assert result.exit_code == 1
     lines = result.stderr.strip().splitlines()

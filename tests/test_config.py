@@ -6,14 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from powdercloud.config import (
-    ConfigError,
-    RunConfig,
-    config_from_dict,
-    dump_config,
-    load_config,
-    resolve,
-)
+from powdercloud.config import ConfigError, RunConfig, config_from_dict, dump_config, load_config, resolve
 from powdercloud.integrators import INTEGRATORS, ExplicitEuler
 from powdercloud.mobility import KERNELS
 from powdercloud.runs.manifest import ResolvedRecord
@@ -68,15 +61,18 @@ def test_unknown_fields_and_types():
     assert "needs path" in error_of({"setup": {"name": "file"}})
 
 
-@pytest.mark.parametrize("data, words", [
-    ({"setup": {"n": True}}, "setup.n = True: must be a valid integer"),
-    ({"setup": {"n": "300"}}, "setup.n = '300': must be a valid integer"),
-    ({"setup": {"seed": 1.0}}, "setup.seed = 1.0: must be a valid integer"),
-    ({"physics": {"rho_p": "20"}}, "physics.rho_p = '20': must be a valid number"),
-    ({"physics": {"theta_deg": False}}, "physics.theta_deg = False: must be a valid number"),
-    ({"run": {"force": "yes"}}, "run.force = 'yes'"),
-    ({"run": {"kernel": 1}}, "run.kernel = 1"),
-])
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        ({"setup": {"n": True}}, "setup.n = True: must be a valid integer"),
+        ({"setup": {"n": "300"}}, "setup.n = '300': must be a valid integer"),
+        ({"setup": {"seed": 1.0}}, "setup.seed = 1.0: must be a valid integer"),
+        ({"physics": {"rho_p": "20"}}, "physics.rho_p = '20': must be a valid number"),
+        ({"physics": {"theta_deg": False}}, "physics.theta_deg = False: must be a valid number"),
+        ({"run": {"force": "yes"}}, "run.force = 'yes'"),
+        ({"run": {"kernel": 1}}, "run.kernel = 1"),
+    ],
+)
 def test_types_are_strict_nothing_is_coerced(data, words):
     """A TOML boolean or string is never read as a number, nor a number as a flag or a name."""
     assert words in error_of(data)

@@ -145,10 +145,7 @@ def test_chosen_members_come_in_the_order_given(tmp_path):
 
 # members long enough to be killed part-way: circle N = 300, 100 frames of 44 steps
 LONG = EnsembleSpec(
-    name="long",
-    master_seed=3,
-    replicas=3,
-    base={"setup": {"name": "circle", "n": 300}, "run": {"t_end_ms": 0.4, "frame_interval_ms": 0.004}},
+    name="long", master_seed=3, replicas=3, base={"setup": {"name": "circle", "n": 300}, "run": {"t_end_ms": 0.4, "frame_interval_ms": 0.004}}
 )
 
 
@@ -205,27 +202,42 @@ def test_an_external_scheduler_with_workers_in_separate_processes(tmp_path):
         pytest.fail("the dask command (from the distributed package) is not installed")
     sched_file = tmp_path / "scheduler.json"
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
-    procs = [subprocess.Popen([dask, "scheduler", "--scheduler-file", str(sched_file), "--port", "0", "--no-dashboard"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
+    procs = [
+        subprocess.Popen(
+            [dask, "scheduler", "--scheduler-file", str(sched_file), "--port", "0", "--no-dashboard"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            env=env,
+        )
+    ]
     try:
         deadline = time.monotonic() + 60
         while not sched_file.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
         address = json.loads(sched_file.read_text())["address"]
-        procs.append(subprocess.Popen([dask, "worker", "--scheduler-file", str(sched_file), "--nworkers", "2", "--nthreads", "1",
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env))
+        procs.append(
+            subprocess.Popen(
+                [dask, "worker", "--scheduler-file", str(sched_file), "--nworkers", "2", "--nthreads", "1", "--no-dashboard"],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                env=env,
+            )
+        )
         spec = tmp_path / "tiny.toml"
         spec.write_text(
             '[ensemble]\nname = "tiny"\nmaster_seed = 11\nreplicas = 2\n[base.setup]\nn = 120\n'
             '[base.run]\nt_end_ms = 0.1\nframe_interval_ms = 0.002\n[[sweep]]\n"setup.name" = ["circle", "triangle"]\n'
         )
         out = tmp_path / "ens"
-        result = subprocess.run([sys.executable, "-m", "powdercloud", "ensemble", str(spec), "--out", str(out), "--scheduler", address,
-                                 "--quiet"], capture_output=True, text=True, timeout=600)
+        result = subprocess.run(
+            [sys.executable, "-m", "powdercloud", "ensemble", str(spec), "--out", str(out), "--scheduler", address, "--quiet"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert result.returncode == 0, result.stderr
         assert "tiny: 4 runs: 4 finished" in result.stdout
-        status = subprocess.run([sys.executable, "-m", "powdercloud", "ensemble", "--status", str(out)], capture_output=True, text=True,
-                                timeout=120)
+        status = subprocess.run([sys.executable, "-m", "powdercloud", "ensemble", "--status", str(out)], capture_output=True, text=True, timeout=120)
         assert status.returncode == 0 and "circle-5mm" in status.stdout and "4 finished" in status.stdout
         pids = {runs.open_run(out / m.key).status.pid for m in load_spec(spec).members()}
         assert os.getpid() not in pids  # the runs were made by the workers
@@ -245,8 +257,16 @@ def test_the_status_table_counts_an_interrupted_member_apart_from_the_pending(tm
 
     spec = tiny(replicas=2)
     members = spec.members()[:3]
-    status = EnsembleStatus(tmp_path, "tiny", (MemberStatus(members[0], "finished", 1.0, 2.0), MemberStatus(members[1], "interrupted", 0.4, 1.0),
-                                               MemberStatus(members[2], "pending", 0.0, 0.0)), slots=1)
+    status = EnsembleStatus(
+        tmp_path,
+        "tiny",
+        (
+            MemberStatus(members[0], "finished", 1.0, 2.0),
+            MemberStatus(members[1], "interrupted", 0.4, 1.0),
+            MemberStatus(members[2], "pending", 0.0, 0.0),
+        ),
+        slots=1,
+    )
     header, circle, triangle = status.table().splitlines()[:3]
     assert header.split()[:8] == ["case", "runs", "finished", "skipped", "running", "interrupted", "failed", "pending"]
     assert circle.split()[1:8] == ["2", "1", "0", "0", "1", "0", "0"]

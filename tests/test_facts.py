@@ -70,6 +70,7 @@ def test_setup_order_is_fig_3s():
 @pytest.mark.parametrize("path", sorted(p for p in ROOT.rglob("*.py") if p.name != "facts.py"), ids=lambda p: str(p.relative_to(ROOT)))
 def test_no_module_writes_the_papers_n_again(path):
     """N = 2000 is :data:`powdercloud.facts.N`; code elsewhere names it rather than writing it."""
-    literals = [n.lineno for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Constant) and n.value == facts.N
-                and type(n.value) is int]
+    literals = [
+        n.lineno for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Constant) and n.value == facts.N and type(n.value) is int
+    ]
     assert not literals, f"{path.relative_to(ROOT)}:{literals} writes {facts.N}; use powdercloud.facts.N"

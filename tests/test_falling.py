@@ -143,8 +143,12 @@ def test_a_dispersed_cloud_has_no_fall():
 
 def test_an_event_needs_its_condition_at_consecutive_samples():
     t = np.arange(10.0)
-    series = {"times": t, "fall": 10 * t, "axis_fraction": np.array([1, 0.4, 1, 1, 0.4, 0.3, 0.2, 0.1, 0.1, 0.1]),
-              "clouds": np.array([1, 1, 2, 1, 1, 2, 2, 1, 2, 2.0])}
+    series = {
+        "times": t,
+        "fall": 10 * t,
+        "axis_fraction": np.array([1, 0.4, 1, 1, 0.4, 0.3, 0.2, 0.1, 0.1, 0.1]),
+        "clouds": np.array([1, 1, 2, 1, 1, 2, 2, 1, 2, 2.0]),
+    }
     ev = falling.falling_events(series)
     assert (ev.torus_time, ev.torus_fall) == (4.0, 40.0)  # the lone 0.4 at t = 1 decides nothing
     assert math.isnan(ev.breakup_time) and math.isnan(ev.breakup_fall)  # never 3 samples in a row

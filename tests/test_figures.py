@@ -42,8 +42,14 @@ def test_fig3_setups(tmp_path, patch):
     pos, radii, _ = patch
     xz = pos.copy()
     xz[:, 1] += 1.0
-    F.fig3_setups([{"positions": pos, "radii": radii, "plane": "xy", "title": "circle"},
-                   {"positions": xz, "radii": radii, "plane": "xz", "title": "triangle", "a_p": 5e-3}], tmp_path / "f3", a_p=1e-3)
+    F.fig3_setups(
+        [
+            {"positions": pos, "radii": radii, "plane": "xy", "title": "circle"},
+            {"positions": xz, "radii": radii, "plane": "xz", "title": "triangle", "a_p": 5e-3},
+        ],
+        tmp_path / "f3",
+        a_p=1e-3,
+    )
     assert written(tmp_path / "f3")
 
 
@@ -176,8 +182,10 @@ def test_tick_labels_of_a_thin_set_up_do_not_overprint():
 def test_time_axes_that_compare_radii_are_dimensionless():
     """Curves of several radii are drawn against t v_s / a_p; t = 0 of a front speed is not drawn."""
     t = np.linspace(0, 5e-3, 11)
-    curves = [{"times": t * 5 / a, "mean": np.ones(11), "std": np.zeros(11), "label": f"{a} mm", "a_p": a * 1e-3, "v_s": 0.2 * a ** 2}
-              for a in (1.0, 2.5, 5.0)]
+    curves = [
+        {"times": t * 5 / a, "mean": np.ones(11), "std": np.zeros(11), "label": f"{a} mm", "a_p": a * 1e-3, "v_s": 0.2 * a**2}
+        for a in (1.0, 2.5, 5.0)
+    ]
     ax = F.fig_front_speed(curves).axes[0]
     assert ax.get_xlabel() == r"$t\,v_\mathrm{s}/a_\mathrm{p}$"
     first = curves[2]
@@ -225,10 +233,12 @@ def test_each_radius_keeps_its_colour_and_no_two_series_look_alike():
 
 
 # Machado, Oliveira & Fernandes (2009), full severity, on linear RGB
-_CVD = {"protanopia": [[0.152286, 1.052583, -0.204868], [0.114503, 0.786281, 0.099216], [-0.003882, -0.048116, 1.051998]],
-        "deuteranopia": [[0.367322, 0.860646, -0.227968], [0.280085, 0.672501, 0.047413], [-0.011820, 0.042940, 0.968881]],
-        "tritanopia": [[1.255528, -0.076749, -0.178779], [-0.078411, 0.930809, 0.147602], [0.004733, 0.691367, 0.303900]],
-        "normal": np.eye(3)}
+_CVD = {
+    "protanopia": [[0.152286, 1.052583, -0.204868], [0.114503, 0.786281, 0.099216], [-0.003882, -0.048116, 1.051998]],
+    "deuteranopia": [[0.367322, 0.860646, -0.227968], [0.280085, 0.672501, 0.047413], [-0.011820, 0.042940, 0.968881]],
+    "tritanopia": [[1.255528, -0.076749, -0.178779], [-0.078411, 0.930809, 0.147602], [0.004733, 0.691367, 0.303900]],
+    "normal": np.eye(3),
+}
 
 
 def _lab(colour, vision):
@@ -248,8 +258,11 @@ def test_the_colours_stay_apart_for_colour_blind_readers(vision):
 
     from powdercloud.figures import paper
 
-    for colours in (kit.PALETTE, list(kit.SIZE_COLOURS.values()),
-                    [kit.HEAD_COLOUR, kit.PLAIN_COLOUR, paper.TARGET_COLOUR, paper.CHAIN_COLOUR, paper.EXCLUDED_COLOUR]):
+    for colours in (
+        kit.PALETTE,
+        list(kit.SIZE_COLOURS.values()),
+        [kit.HEAD_COLOUR, kit.PLAIN_COLOUR, paper.TARGET_COLOUR, paper.CHAIN_COLOUR, paper.EXCLUDED_COLOUR],
+    ):
         closest = min(np.linalg.norm(_lab(a, vision) - _lab(b, vision)) for a, b in combinations(set(colours), 2))
         assert closest > 12, (colours, vision)
 
@@ -261,8 +274,9 @@ def test_fig7_shading_explains_itself(patch):
 
     pos, radii, vel = patch
     xz = pos + [0.0, 1.0]
-    fig = F.fig7_triangle([{"positions": xz, "radii": radii, "time": 0.0},
-                           {"positions": xz, "radii": radii, "time": 2e-3, "velocities": vel, "v_f": 1.0}])
+    fig = F.fig7_triangle(
+        [{"positions": xz, "radii": radii, "time": 0.0}, {"positions": xz, "radii": radii, "time": 2e-3, "velocities": vel, "v_f": 1.0}]
+    )
     unshaded, shaded = fig.axes[:2]
     assert np.isclose(_facecolours(unshaded), to_rgba(paper.UNSHADED_COLOUR)).all()
     assert len(unshaded.child_axes) == 0 and len(shaded.child_axes) == 1  # the colour bar inside (b)
@@ -323,10 +337,23 @@ def test_analyze_runs_writes_analysis_and_every_figure(tmp_path, runs):
     assert len(tri["phi_f"]["mean"]) == 21 and "ratio" in tri["thickness"]
     assert "rectangle" in data["w_h_vs_a_p"]
     names = {f.rsplit("/", 1)[-1] for f in data["figures"]}
-    for stem in ("fig02_induced_field", "fig03_setups", "fig04_circle", "fig05a_front_speed_circle", "fig05b_velocity_vectors",
-                 "fig06abc_rectangle", "fig06d_front_speed_rectangle", "fig07abc_triangle", "fig07d_front_speed_triangle",
-                 "fig08_heads", "fig09a_head_size", "fig09b_width_histogram", "fig09c_width_vs_radius", "fig10_frontal_angle",
-                 "head_size_vs_speed"):
+    for stem in (
+        "fig02_induced_field",
+        "fig03_setups",
+        "fig04_circle",
+        "fig05a_front_speed_circle",
+        "fig05b_velocity_vectors",
+        "fig06abc_rectangle",
+        "fig06d_front_speed_rectangle",
+        "fig07abc_triangle",
+        "fig07d_front_speed_triangle",
+        "fig08_heads",
+        "fig09a_head_size",
+        "fig09b_width_histogram",
+        "fig09c_width_vs_radius",
+        "fig10_frontal_angle",
+        "head_size_vs_speed",
+    ):
         assert f"{stem}.png" in names and f"{stem}.pdf" in names
         assert written(tmp_path / stem)
         assert stem in CAPTIONS
@@ -344,7 +371,10 @@ def test_runs_pool_only_with_the_same_kernel(runs):
     circles = [runs[0], replace(runs[1], method=Method(kernel="rpy-wall")), runs[2]]
     res = analyze_runs(circles, samples=4).result
     assert [(g["setup"], g["kernel"], g["n_replicas"]) for g in res["groups"]] == [
-        ("circle", "paper", 1), ("circle", "rpy-wall", 1), ("rectangle", "paper", 1)]
+        ("circle", "paper", 1),
+        ("circle", "rpy-wall", 1),
+        ("rectangle", "paper", 1),
+    ]
     assert [r["kernel"] for r in res["per_run"]] == ["paper", "rpy-wall", "paper"]
     only_wall = analyze_runs([replace(runs[2], method=Method(kernel="rpy"))], samples=4).result
     assert only_wall["groups"][0]["kernel"] == "rpy" and only_wall["w_h_vs_a_p"] == {}
@@ -390,8 +420,9 @@ def test_a_set_up_of_ones_own_gets_its_snapshots(tmp_path):
 
     rng = np.random.default_rng(0)
     radii = setups.random_radii(60, 0.05, rng)
-    positions = setups.random_packing(lambda p: (p[:, 0] / 20) ** 2 + (p[:, 1] / 10) ** 2 < 1, np.array([-20.0, -10.0]),
-                                      np.array([20.0, 10.0]), radii, rng)
+    positions = setups.random_packing(
+        lambda p: (p[:, 0] / 20) ** 2 + (p[:, 1] / 10) ** 2 < 1, np.array([-20.0, -10.0]), np.array([20.0, 10.0]), radii, rng
+    )
     params = PhysicalParams(a_p=5e-3)
     traj = simulate(Configuration(positions, radii, "xy", "ellipse"), params, 200 * params.time_unit, 20 * params.time_unit)
     report_runs([traj], tmp_path)

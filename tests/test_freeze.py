@@ -38,8 +38,13 @@ def test_the_frozen_rules_give_the_frozen_verdicts_on_the_discovery_replicas():
     from powdercloud.campaign.summary import load_summary
 
     frozen = json.loads((SUMMARIES / VERDICTS_FILE).read_text())
-    files = [f for s in facts.SETUPS for a in facts.RADII_MM for f in sorted((SUMMARIES / f"{s}-{a:g}mm").glob("r*.npz"))
-             if int(f.stem[1:]) < facts.REPLICAS]
+    files = [
+        f
+        for s in facts.SETUPS
+        for a in facts.RADII_MM
+        for f in sorted((SUMMARIES / f"{s}-{a:g}mm").glob("r*.npz"))
+        if int(f.stem[1:]) < facts.REPLICAS
+    ]
     cases = group_cases([load_summary(f) for f in files])
     assert all(c.n == facts.REPLICAS for c in cases.values())
     measure_cases(list(cases.values()), {s: grid_of(s) for s in facts.SETUPS})

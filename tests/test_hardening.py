@@ -27,23 +27,29 @@ def refused(*args: str, tmp_path, monkeypatch) -> str:
     return lines[0]
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--integrator-option", "delta=-1"], "RKC option delta must be positive"),
-    (["--backend-option", "precision=quad"], "precision must be 'double' or 'mixed'"),
-    (["--backend", "fmm", "--backend-option", "tolerance=-1"], "tolerance must lie in (0, 1)"),
-    (["--backend-option", "tolerance=2"], "tolerance must lie in (0, 1)"),  # auto checks it below its crossover too
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--integrator-option", "delta=-1"], "RKC option delta must be positive"),
+        (["--backend-option", "precision=quad"], "precision must be 'double' or 'mixed'"),
+        (["--backend", "fmm", "--backend-option", "tolerance=-1"], "tolerance must lie in (0, 1)"),
+        (["--backend-option", "tolerance=2"], "tolerance must lie in (0, 1)"),  # auto checks it below its crossover too
+    ],
+)
 def test_dry_run_refuses_the_options_the_run_refuses(args, words, tmp_path, monkeypatch):
     assert words in refused(*args, "--dry-run", tmp_path=tmp_path, monkeypatch=monkeypatch)
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--rho-p", "1e300"], "gamma = 2.45e+295"),
-    (["--mu", "1e-300"], "steps (rkc), which no machine finishes"),
-    (["--t-end-ms", "1e12"], "which no machine finishes"),
-    (["--frame-interval-ms", "1e-9"], "5e+09 steps"),
-    (["--k-n", "0.01"], "cannot keep particles apart"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--rho-p", "1e300"], "gamma = 2.45e+295"),
+        (["--mu", "1e-300"], "steps (rkc), which no machine finishes"),
+        (["--t-end-ms", "1e12"], "which no machine finishes"),
+        (["--frame-interval-ms", "1e-9"], "5e+09 steps"),
+        (["--k-n", "0.01"], "cannot keep particles apart"),
+    ],
+)
 def test_derived_quantities_that_cannot_run_are_refused(args, words, tmp_path, monkeypatch):
     line = refused(*args, "--dry-run", tmp_path=tmp_path, monkeypatch=monkeypatch)
     assert words in line and ("--force" in line or "check" in line)

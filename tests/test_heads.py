@@ -88,7 +88,7 @@ def test_criterion_is_relative_to_each_part():
     parts = heads.aggregation_parts(len(pos), pairs)
     assert len(np.unique(parts)) == 2
     crit = heads.relative_criterion(n_prime, parts)
-    assert crit[len(dense):].all()  # the line's own maximum is small
+    assert crit[len(dense) :].all()  # the line's own maximum is small
     manual = np.zeros(len(pos), bool)
     for p in np.unique(parts):
         m = parts == p
@@ -309,11 +309,22 @@ def test_every_heads_shape_at_once_equals_the_direct_shape():
 def test_the_grid_equals_each_setting_alone():
     from itertools import product
 
-    pos = np.vstack([hex_columns(8, 12, 2.02), hex_columns(3, 3, 2.02, origin=(-30.0, 5.0)),
-                     np.random.default_rng(2).uniform((-80.0, -20.0), (-20.0, 40.0), (150, 2))])
+    pos = np.vstack(
+        [
+            hex_columns(8, 12, 2.02),
+            hex_columns(3, 3, 2.02, origin=(-30.0, 5.0)),
+            np.random.default_rng(2).uniform((-80.0, -20.0), (-20.0, 40.0), (150, 2)),
+        ]
+    )
     settings = [heads.HeadSettings(*s) for s in product((True, False), ("parts", "flow"), (8.0, 0.0), (13, 1), (0.5, 0.0))]
     for s, det in zip(settings, heads.find_heads_grid(pos, settings)):
-        alone = heads.find_heads(pos, include_self=s.include_self, aggregation=s.aggregation, merge_distance=s.merge_distance,
-                                 min_size=s.min_size, front_share=s.front_share)
+        alone = heads.find_heads(
+            pos,
+            include_self=s.include_self,
+            aggregation=s.aggregation,
+            merge_distance=s.merge_distance,
+            min_size=s.min_size,
+            front_share=s.front_share,
+        )
         assert np.array_equal(det.labels, alone.labels) and det.rejected == alone.rejected
     assert len({heads.find_heads_grid(pos, [s])[0].n_heads for s in settings}) > 1  # the settings do change the heads

@@ -51,11 +51,16 @@ DAMAGES = {
     "truncated trajectory": (lambda d: (d / "trajectory.gsd").write_bytes((d / "trajectory.gsd").read_bytes()[:3000]), "is unreadable"),
     "missing trajectory": (lambda d: (d / "trajectory.gsd").unlink(), "trajectory.gsd is missing"),
     "missing table": (lambda d: (d / "observables.csv").unlink(), "observables.csv is missing"),
-    "garbage row": (lambda d: (d / "observables.csv").write_text(
-        "\n".join(line if k != 4 else "garbage,row" for k, line in enumerate((d / "observables.csv").read_text().splitlines())) + "\n"),
-        "has a row that is not numbers"),
-    "short table": (lambda d: (d / "observables.csv").write_text("\n".join((d / "observables.csv").read_text().splitlines()[:4]) + "\n"),
-                    "3 rows, fewer than the checkpoint's 11 frames"),
+    "garbage row": (
+        lambda d: (d / "observables.csv").write_text(
+            "\n".join(line if k != 4 else "garbage,row" for k, line in enumerate((d / "observables.csv").read_text().splitlines())) + "\n"
+        ),
+        "has a row that is not numbers",
+    ),
+    "short table": (
+        lambda d: (d / "observables.csv").write_text("\n".join((d / "observables.csv").read_text().splitlines()[:4]) + "\n"),
+        "3 rows, fewer than the checkpoint's 11 frames",
+    ),
 }
 
 

@@ -162,10 +162,7 @@ def test_truncate_gsd_keeps_frames_bit_for_bit(tmp_path):
     def chunks(p, frames):
         with gsd.fl.open(str(p), "r") as f:
             names = f.find_matching_chunk_names("")
-            return [
-                {n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)}
-                for i in range(frames)
-            ]
+            return [{n: f.read_chunk(frame=i, name=n).tobytes() for n in names if f.chunk_exists(frame=i, name=n)} for i in range(frames)]
 
     before = chunks(path, 3)
     rt.truncate_gsd(path, 3)

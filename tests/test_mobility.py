@@ -70,12 +70,7 @@ def decompose(block: np.ndarray, rhat: np.ndarray) -> tuple[float, float, float]
 
 @pytest.mark.parametrize("via", ["matrix", "numba", "numpy"])
 @pytest.mark.parametrize("kernel", ["paper", "rpy"])
-@given(
-    seed=seeds,
-    a=st.floats(0.3, 3.0),
-    gap=st.floats(2.0001, 40.0),
-    dim=st.sampled_from([2, 3]),
-)
+@given(seed=seeds, a=st.floats(0.3, 3.0), gap=st.floats(2.0001, 40.0), dim=st.sampled_from([2, 3]))
 @settings(max_examples=15)
 def test_equal_spheres_far_field(kernel, via, seed, a, gap, dim):
     """Equal spheres at r > 2a, in units of 1/(6 pi a): parallel 3a/(2r) - a^3/r^3,
@@ -194,9 +189,7 @@ def test_self_mobility_and_none_kernel():
         for i in range(7):
             np.testing.assert_allclose(m[i, :, i, :], np.eye(3) / (6 * math.pi * radii[i]), rtol=1e-15)
     for backend in ("numba", "numpy"):
-        np.testing.assert_allclose(
-            exact_product(pos, radii, f, "none", backend), f / (6 * math.pi * radii[:, None]), rtol=1e-15
-        )
+        np.testing.assert_allclose(exact_product(pos, radii, f, "none", backend), f / (6 * math.pi * radii[:, None]), rtol=1e-15)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -413,6 +406,7 @@ def test_the_registry_takes_the_class_that_serves_the_kernel():
     assert backend_class("numba", "paper") is DirectMobility and backend_class("numba") is DirectMobility
     assert backend_class("numba", "rpy-wall") is WallMobility and backend_class("auto", "rpy-wall") is WallMobility
     from powdercloud.mobility.wall_lub import LubricatedWallMobility
+
     assert backend_class("numba", "rpy-wall-lub") is LubricatedWallMobility is backend_class("auto", "rpy-wall-lub")
     assert LubricatedWallMobility(np.ones(2), 3).kernel.name == "rpy-wall-lub"  # a wall class's kernel is its own
     radii = np.full(4, 1.0)

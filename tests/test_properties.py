@@ -19,11 +19,15 @@ FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCh
 
 # values a TOML file can hold, the awkward ones included
 SCALARS = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**12, 10**12), st.integers(), st.text(max_size=12),
-    st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0, -1, 1e-300, 1e300, "circle", "rpy", "euler", "half", "xy"]),
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**12), 10**12),
+    st.integers(),
+    st.text(max_size=12),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0, -1, 1e-300, 1e300, "circle", "rpy", "euler", "half", "xy"]),
 )
-VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3),
-                      max_leaves=6)
+VALUES = st.recursive(SCALARS, lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3), max_leaves=6)
 FIELD_NAMES = {table: sorted(model.model_fields) for table, model in TABLES.items()}
 
 
@@ -66,8 +70,12 @@ def test_any_config_is_valid_or_refused_in_one_line(data):
 @st.composite
 def spec_data(draw):
     ensemble = {k: draw(VALUES) for k in draw(st.lists(st.sampled_from(["name", "replicas", "master_seed", "executor", "x"]), max_size=4))}
-    sweeps = draw(st.lists(st.dictionaries(st.sampled_from(["setup.name", "physics.a_p_mm", "run.kernel", "replicas", "setup.seed",
-                                                            "bad"]), VALUES, max_size=3), max_size=2))
+    sweeps = draw(
+        st.lists(
+            st.dictionaries(st.sampled_from(["setup.name", "physics.a_p_mm", "run.kernel", "replicas", "setup.seed", "bad"]), VALUES, max_size=3),
+            max_size=2,
+        )
+    )
     return {"ensemble": ensemble, "base": {"setup": {"n": 20}}, "sweep": sweeps}
 
 
@@ -82,10 +90,15 @@ def test_any_ensemble_spec_is_valid_or_refused_in_one_line(data):
     assert len(spec.members()) >= 1
 
 
-LINES = st.lists(st.one_of(
-    st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=0, max_size=5).map(lambda v: " ".join(map(str, v))),
-    st.text(st.characters(blacklist_categories=("Cs",)), max_size=20), st.just("# a comment"), st.just(""),
-), max_size=6)
+LINES = st.lists(
+    st.one_of(
+        st.lists(st.floats(allow_nan=True, allow_infinity=True, width=32), min_size=0, max_size=5).map(lambda v: " ".join(map(str, v))),
+        st.text(st.characters(blacklist_categories=("Cs",)), max_size=20),
+        st.just("# a comment"),
+        st.just(""),
+    ),
+    max_size=6,
+)
 
 
 @FAST

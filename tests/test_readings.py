@@ -28,8 +28,12 @@ def test_readings_refuse_what_they_do_not_know():
 def test_combinations_are_every_combination_not_one_change_at_a_time():
     found = list(combinations(("min_head", "chain")))
     assert found[0] == DEFAULT and len(found) == 4
-    assert {tuple(sorted(r.changed().items())) for r in found} == {(), (("min_head", 1),), (("chain", "nearest"),),
-                                                                    (("chain", "nearest"), ("min_head", 1))}
+    assert {tuple(sorted(r.changed().items())) for r in found} == {
+        (),
+        (("min_head", 1),),
+        (("chain", "nearest"),),
+        (("chain", "nearest"), ("min_head", 1)),
+    }
     assert len(list(combinations(HEAD_OPTIONS))) == 2 ** len(HEAD_OPTIONS)
     assert list(combinations(())) == [DEFAULT]
     base = Readings(min_head=1)
@@ -71,8 +75,8 @@ def test_the_aggregation_reading_takes_the_maximum_per_part_or_over_the_flow():
     pos = np.vstack([dense, sparse])
     per_part = heads.find_heads(pos, min_size=1, front_share=0)
     over_flow = heads.find_heads(pos, min_size=1, front_share=0, aggregation="flow")
-    assert per_part.criterion[len(dense):].any() and not over_flow.criterion[len(dense):].any()
-    assert np.array_equal(per_part.criterion[:len(dense)], over_flow.criterion[:len(dense)])
+    assert per_part.criterion[len(dense) :].any() and not over_flow.criterion[len(dense) :].any()
+    assert np.array_equal(per_part.criterion[: len(dense)], over_flow.criterion[: len(dense)])
     with pytest.raises(ValueError, match="aggregation"):
         heads.find_heads(pos, aggregation="contacts")
 

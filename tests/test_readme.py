@@ -42,8 +42,11 @@ def _sweep_folder(root: Path) -> None:
     from powdercloud import runs
 
     for theta in (30.0, 60.0):
-        runs.start("circle", root / f"circle-theta-{theta:g}" / "r00",
-                   overrides={"setup.n": 40, "physics.theta_deg": theta, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01})
+        runs.start(
+            "circle",
+            root / f"circle-theta-{theta:g}" / "r00",
+            overrides={"setup.n": 40, "physics.theta_deg": theta, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01},
+        )
 
 
 @pytest.mark.parametrize("k", range(len(snippets())))

@@ -30,8 +30,6 @@ def command() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "powdercloud.cli"]
 
 
-
-
 def without_wall(rows):
     return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
 

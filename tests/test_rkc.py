@@ -297,6 +297,7 @@ def test_a_step_cut_short_to_land_on_a_frame_is_not_a_failing_flow(tmp_path):
     Only the flow's step is held to h_min."""
     from powdercloud import runs
 
-    run = runs.start("triangle", tmp_path / "r07", overrides={"setup.seed": 619022843, "setup.replica": 7, "run.t_end_ms": 0.1,
-                                                             "run.frame_interval_ms": 0.05})
+    run = runs.start(
+        "triangle", tmp_path / "r07", overrides={"setup.seed": 619022843, "setup.replica": 7, "run.t_end_ms": 0.1, "run.frame_interval_ms": 0.05}
+    )
     assert run.state == "finished" and run.status.frames == 3

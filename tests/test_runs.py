@@ -93,9 +93,7 @@ def test_python_start_kill_resume_gives_the_command_lines_files(cli_reference, t
     run = runs.open_run(out)
     assert run.state == "finished" and run.status.sessions == 2
     assert chunks(out / rf.TRAJECTORY) == chunks(cli_reference / rf.TRAJECTORY)
-    assert without_wall(ro.read_observables(out / rf.OBSERVABLES)) == without_wall(
-        ro.read_observables(cli_reference / rf.OBSERVABLES)
-    )
+    assert without_wall(ro.read_observables(out / rf.OBSERVABLES)) == without_wall(ro.read_observables(cli_reference / rf.OBSERVABLES))
     ours, theirs = json.loads((out / rf.MANIFEST).read_text()), json.loads((cli_reference / rf.MANIFEST).read_text())
     assert ours["config"] == theirs["config"] and ours["resolved"] == theirs["resolved"] and ours["setup"] == theirs["setup"]
     assert ours["command"] is None and theirs["command"].startswith("powdercloud run circle")
@@ -148,9 +146,14 @@ def test_thin_refuses_a_folder_in_use_and_bad_counts(cli_reference, tmp_path):
         with pytest.raises(runs.RunFolderError, match="whole number"):
             runs.thin(out, bad)
     held = subprocess.Popen(
-        [sys.executable, "-c", f"from powdercloud.runs.files import RunLock; import sys, time; RunLock({str(out)!r}).acquire(); "
-         "print('held', flush=True); time.sleep(60)"],
-        stdout=subprocess.PIPE, text=True,
+        [
+            sys.executable,
+            "-c",
+            f"from powdercloud.runs.files import RunLock; import sys, time; RunLock({str(out)!r}).acquire(); "
+            "print('held', flush=True); time.sleep(60)",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
     )
     try:
         assert held.stdout.readline().strip() == "held"
@@ -218,8 +221,7 @@ def test_a_running_runs_manifest_shows_its_progress_at_each_checkpoint(tmp_path,
         real(run_dir, manifest)
 
     monkeypatch.setattr(supervise, "write_manifest", spy)
-    runs.start("circle", tmp_path / "r", overrides={"setup.n": 40, "run.t_end_ms": 0.05, "run.frame_interval_ms": 0.005},
-               checkpoint_every=0)
+    runs.start("circle", tmp_path / "r", overrides={"setup.n": 40, "run.t_end_ms": 0.05, "run.frame_interval_ms": 0.005}, checkpoint_every=0)
     frames = [f for f, _ in seen]
     assert frames == sorted(frames) and len(set(frames)) >= 10  # 11 frames, a checkpoint at each
     assert seen[-1][1] == pytest.approx(0.05e-3, rel=1e-9)

@@ -23,8 +23,14 @@ def runs():
     return circle, triangle
 
 
-GRID = [DEFAULT, Readings(min_head=1, front_test="off"), Readings(sizes="edges", self_count="excluded"), Readings(chain="nearest"),
-        Readings(speed_window="sample", front="flow"), Readings(aggregation="flow", merge_distance=0.0)]
+GRID = [
+    DEFAULT,
+    Readings(min_head=1, front_test="off"),
+    Readings(sizes="edges", self_count="excluded"),
+    Readings(chain="nearest"),
+    Readings(speed_window="sample", front="flow"),
+    Readings(aggregation="flow", merge_distance=0.0),
+]
 
 
 def test_the_grid_equals_each_reading_alone(runs):

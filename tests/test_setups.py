@@ -148,8 +148,7 @@ def test_setup_argument_errors():
     rng = np.random.default_rng(0)
     with pytest.raises(RuntimeError, match="too small"):  # 200 discs cannot fit a disc of radius 5 a_p
         setups.random_packing(
-            lambda p: np.hypot(p[:, 0], p[:, 1]) <= 5.0, np.full(2, -5.0), np.full(2, 5.0), np.ones(200), rng,
-            max_candidates=200_000,
+            lambda p: np.hypot(p[:, 0], p[:, 1]) <= 5.0, np.full(2, -5.0), np.full(2, 5.0), np.ones(200), rng, max_candidates=200_000
         )
 
 
@@ -234,9 +233,7 @@ def test_random_packing_no_overlaps_polydisperse():
     rng = np.random.default_rng(2)
     radii = rng.uniform(0.1, 1.9, 1000)  # area fraction 0.35
     radius = 60.0
-    pos = setups.random_packing(
-        lambda p: np.hypot(p[:, 0], p[:, 1]) <= radius, np.full(2, -radius), np.full(2, radius), radii, rng
-    )
+    pos = setups.random_packing(lambda p: np.hypot(p[:, 0], p[:, 1]) <= radius, np.full(2, -radius), np.full(2, radius), radii, rng)
     assert min_gap(pos, radii) >= -1e-12
 
 
@@ -244,7 +241,5 @@ def test_random_packing_no_overlaps_small_before_large():
     rng = np.random.default_rng(0)
     radii = np.r_[np.full(300, 0.1), [2.0]]  # a valid input: radii are 'placed in this order'
     radius = 12.0
-    pos = setups.random_packing(
-        lambda p: np.hypot(p[:, 0], p[:, 1]) <= radius, np.full(2, -radius), np.full(2, radius), radii, rng
-    )
+    pos = setups.random_packing(lambda p: np.hypot(p[:, 0], p[:, 1]) <= radius, np.full(2, -radius), np.full(2, radius), radii, rng)
     assert min_gap(pos, radii) >= -1e-12

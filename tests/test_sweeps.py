@@ -43,8 +43,11 @@ def test_an_ensemble_folder_is_found_member_by_member(tmp_path):
     from powdercloud import runs
 
     for case, theta in (("circle-theta-30", 30.0), ("circle-theta-60", 60.0)):
-        runs.start("circle", tmp_path / "ens" / case / "r00", overrides={"setup.n": 40, "physics.theta_deg": theta,
-                                                                         "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01})
+        runs.start(
+            "circle",
+            tmp_path / "ens" / case / "r00",
+            overrides={"setup.n": 40, "physics.theta_deg": theta, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01},
+        )
     found = runs.find_run_folders([tmp_path / "ens"])
     assert [f.relative_to(tmp_path / "ens").parts for f in found] == [("circle-theta-30", "r00"), ("circle-theta-60", "r00")]
     result = analyze_runs(found).result
@@ -63,9 +66,11 @@ def test_analyze_on_an_ensemble_folder_tables_and_draws_each_sweep_point(tmp_pat
 
     for case, theta in (("circle-theta-30", 30.0), ("circle-theta-60", 60.0)):
         for r in (0, 1):
-            runs.start("circle", tmp_path / "ens" / case / f"r{r:02d}",
-                       overrides={"setup.n": 40, "setup.seed": r, "physics.theta_deg": theta, "run.t_end_ms": 0.05,
-                                  "run.frame_interval_ms": 0.01})
+            runs.start(
+                "circle",
+                tmp_path / "ens" / case / f"r{r:02d}",
+                overrides={"setup.n": 40, "setup.seed": r, "physics.theta_deg": theta, "run.t_end_ms": 0.05, "run.frame_interval_ms": 0.01},
+            )
     res = CliRunner().invoke(app, ["analyze", str(tmp_path / "ens"), "--out", str(tmp_path / "an")])
     assert res.exit_code == 0, res.output
     assert "physics.theta_deg" in res.output and "peak v_f/v_s" in res.output
@@ -91,8 +96,7 @@ def synthetic(v_f, x_front, heads_end=None, w_h=(), aspect=(), phi=None, ratio=N
 
 
 def test_run_observables_read_what_they_say():
-    xy = run_observables(synthetic([np.nan, 2.0, 5.0, 3.0, np.nan], [0.0, 1.0, 4.0, 9.0, 10.0], 3, [2.0, 4.0],
-                                   [9.0, 1.0, 2.0, 3.0]))
+    xy = run_observables(synthetic([np.nan, 2.0, 5.0, 3.0, np.nan], [0.0, 1.0, 4.0, 9.0, 10.0], 3, [2.0, 4.0], [9.0, 1.0, 2.0, 3.0]))
     assert xy["v_f_peak"] == 5.0 and xy["v_f_end"] == 3.0 and xy["front_travel"] == 10.0
     assert xy["heads_end"] == 3.0 and xy["w_h_end"] == 3.0 and xy["aspect_late"] == 2.0  # the first quarter left out
     assert np.isnan(xy["phi_f_late"]) and np.isnan(xy["thickness_end"])
@@ -104,9 +108,12 @@ def test_run_observables_read_what_they_say():
 def test_rows_have_bootstrap_intervals_over_replicas_and_load_as_a_table(monkeypatch):
     import sys
 
-    result = {"groups": [{"setup": "circle", "a_p_mm": 5.0, "kernel": "paper", "n_replicas": 3, "parameters": {"physics.theta_deg": t}}
-                         for t in (30.0, 60.0)],
-              "differing_parameters": ["physics.theta_deg"]}
+    result = {
+        "groups": [
+            {"setup": "circle", "a_p_mm": 5.0, "kernel": "paper", "n_replicas": 3, "parameters": {"physics.theta_deg": t}} for t in (30.0, 60.0)
+        ],
+        "differing_parameters": ["physics.theta_deg"],
+    }
     runs_a = [synthetic([v], [0.0, v]) for v in (1.0, 2.0, 3.0)]
     runs_b = [synthetic([v], [0.0, v]) for v in (7.0, 7.0, 7.0)]
     rows = sweep_rows(result, [runs_a, runs_b])

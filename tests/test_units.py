@@ -146,8 +146,13 @@ def test_simulate_matches_si_euler(plane, steps_per_frame):
     frame_every = math.ceil(steps_per_frame)
     dt = interval / frame_every  # the step simulate takes [s]
     steps = 6 * frame_every
-    traj = simulate(config, params, t_end=6 * interval, frame_interval=interval,
-                    method=Method(kernel="paper", integrator="euler", dt_s=dt_asked, backend_options={"precision": "double"}))
+    traj = simulate(
+        config,
+        params,
+        t_end=6 * interval,
+        frame_interval=interval,
+        method=Method(kernel="paper", integrator="euler", dt_s=dt_asked, backend_options={"precision": "double"}),
+    )
 
     phys = dict(g=params.g, rho_p=params.rho_p, rho_f=params.rho_f, mu=params.mu, k_n=params.k_n, theta=params.theta)
     ref_pos, ref_vel = si_euler(pos * params.a_p, radii * params.a_p, plane, dt, steps, frame_every, **phys)

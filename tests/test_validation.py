@@ -164,8 +164,7 @@ def test_the_continuum_laws():
     """The N -> infinity limits: the ball's speed-up is the Hadamard-Rybczynski drop's, (6/5) N a / R,
     the disk's 6 N a / (pi R); the finite-N terms vanish relative to them."""
     n = 10**8
-    assert references.continuum_speedup("ball", n, 0.05) / references.continuum_speedup("ball", n, 0.05, finite=False) == \
-        pytest.approx(1, abs=1e-4)
+    assert references.continuum_speedup("ball", n, 0.05) / references.continuum_speedup("ball", n, 0.05, finite=False) == pytest.approx(1, abs=1e-4)
     radius = (n / 0.05) ** (1 / 3)
     assert references.continuum_speedup("ball", n, 0.05, finite=False) == pytest.approx(6 * n / (5 * radius))
     assert references.continuum_speedup("disk", n, 0.1, finite=False) == pytest.approx(6 * n / (math.pi * math.sqrt(n / 0.1)))

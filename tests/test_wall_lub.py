@@ -20,8 +20,19 @@ from powdercloud.state import Configuration
 BRENNER_TABLE = {0.5: 9.2518, 1.0: 3.0361, 1.5: 1.8375, 2.0: 1.4129, 2.5: 1.2220}
 """The drag normal to the wall over Stokes', lambda, at cosh(alpha) = h / a (Brenner 1961, Table 1)."""
 
-PARALLEL_EXACT = {0.003: 0.25117, 0.01: 0.29612, 0.02: 0.32983, 0.05: 0.38703, 0.1: 0.44305, 0.2: 0.51279,
-                  0.5: 0.62681, 1.0: 0.72321, 2.0: 0.81489, 5.0: 0.90669, 10.0: 0.94895}
+PARALLEL_EXACT = {
+    0.003: 0.25117,
+    0.01: 0.29612,
+    0.02: 0.32983,
+    0.05: 0.38703,
+    0.1: 0.44305,
+    0.2: 0.51279,
+    0.5: 0.62681,
+    1.0: 0.72321,
+    2.0: 0.81489,
+    5.0: 0.90669,
+    10.0: 0.94895,
+}
 """The mobility along the wall of a sphere free to rotate, over the free one, by gap / a: the 2 x 2
 resistance of O'Neill's translating sphere (Mathematika 11, 67, 1964) and Dean & O'Neill's rotating one
 (Mathematika 10, 13, 1963), both bispherical series, inverted.  Computed to 5 digits; the translating

@@ -61,15 +61,19 @@ def _attribute_doc(module_name: str, name: str) -> list[str]:
 
 def _first_paragraph(lines: list[str]) -> list[str]:
     lines = [line.strip() for line in lines]
-    return lines[:lines.index("")] if "" in lines else lines
+    return lines[: lines.index("")] if "" in lines else lines
 
 
 @functools.cache
 def _assigned(module_name: str) -> frozenset[str]:
     """The names a module's own source assigns at its top level (not those it imports)."""
     tree = ast.parse(inspect.getsource(sys.modules[module_name]))
-    targets = [t for node in tree.body if isinstance(node, (ast.Assign, ast.AnnAssign))
-               for t in (node.targets if isinstance(node, ast.Assign) else [node.target])]
+    targets = [
+        t
+        for node in tree.body
+        if isinstance(node, (ast.Assign, ast.AnnAssign))
+        for t in (node.targets if isinstance(node, ast.Assign) else [node.target])
+    ]
     return frozenset(n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name))
 
 
@@ -77,8 +81,9 @@ def _defining_module(obj: object, name: str, exporter: str) -> str:
     """The module whose source defines ``obj`` (for a value: the one that assigns it to ``name``)."""
     if inspect.isclass(obj) or inspect.isroutine(obj):
         return obj.__module__
-    candidates = [m for m, mod in list(sys.modules.items())
-                  if m.startswith("powdercloud") and getattr(mod, name, None) is obj and name in _assigned(m)]
+    candidates = [
+        m for m, mod in list(sys.modules.items()) if m.startswith("powdercloud") and getattr(mod, name, None) is obj and name in _assigned(m)
+    ]
     return min(candidates, key=lambda m: (not _attribute_doc(m, name), -m.count(".")), default=exporter)
 
 
@@ -153,8 +158,9 @@ class CliHelp(SphinxDirective):
 
         width = self.options.get("width", HELP_WIDTH)
         args = [*self.arguments, "--help"]
-        result = CliRunner().invoke(app, args, prog_name="powdercloud", terminal_width=width,
-                                    env={"COLUMNS": str(width), "NO_COLOR": "1", "TERM": "dumb"})
+        result = CliRunner().invoke(
+            app, args, prog_name="powdercloud", terminal_width=width, env={"COLUMNS": str(width), "NO_COLOR": "1", "TERM": "dumb"}
+        )
         if result.exit_code != 0:
             raise self.error(f"powdercloud {' '.join(args)} exited with {result.exit_code}: {result.output}")
         return [nodes.literal_block(result.output, result.output, language="text")]
@@ -181,7 +187,7 @@ def _locate(dotted: str) -> tuple[str, str, str] | None:
             if not hasattr(obj, attr) and not (attr in fields and i == len(parts) - 1):
                 return None
             obj = getattr(obj, attr, None)
-        return ".".join(parts[:k]), parts[k], "".join(f".{p}" for p in parts[k + 1:])
+        return ".".join(parts[:k]), parts[k], "".join(f".{p}" for p in parts[k + 1 :])
     return None
 
 

@@ -35,8 +35,7 @@ variants = {
     "ρ_p = 40 kg/m³": {"physics.rho_p": 40.0},
     "no drag interaction": {"run.kernel": "none"},
 }
-done = {label: runs.start("circle", root / f"run{k}", overrides={**small, **change})
-        for k, (label, change) in enumerate(variants.items())}
+done = {label: runs.start("circle", root / f"run{k}", overrides={**small, **change}) for k, (label, change) in enumerate(variants.items())}
 for label, run in done.items():
     print(f"{label:24s} gamma = {run.params.gamma:.3g}, v_s = {run.params.v_s:.3g} m/s")
 

@@ -21,7 +21,7 @@ from powdercloud import setups
 from powdercloud.state import Configuration
 
 centres = np.array([[0.0, 0.0], [-60.0, 0.0]])  # the leading disk, and one 60 a_p behind it
-radius = 19.0                                   # 150 particles each, at the circle's area fraction
+radius = 19.0  # 150 particles each, at the circle's area fraction
 
 
 def inside(points):
@@ -49,8 +49,7 @@ params = PhysicalParams(a_p=5e-3)
 traj = simulate(config, params, t_end=5e-3, frame_interval=1.25e-3)
 lead = positions[:, 0] > -30
 colors = np.where(lead, "tab:blue", "tab:orange")
-snapshots = [{"positions": traj.frames[k].positions, "radii": config.radii, "time": traj.times[k],
-              "colors": colors} for k in (0, 2, 4)]
+snapshots = [{"positions": traj.frames[k].positions, "radii": config.radii, "time": traj.times[k], "colors": colors} for k in (0, 2, 4)]
 fig = fig_snapshots(snapshots, a_p=params.a_p, columns=3)
 
 # %%

@@ -20,7 +20,7 @@ from pathlib import Path
 from powdercloud.ensemble import load_spec
 
 root = Path(tempfile.mkdtemp(prefix="powdercloud-tutorial-"))
-(root / "theta.toml").write_text('''
+(root / "theta.toml").write_text("""
 [ensemble]
 name = "theta"
 replicas = 2
@@ -30,7 +30,7 @@ n = 200
 
 [[sweep]]
 "physics.theta_deg" = [30.0, 60.0]
-''')
+""")
 spec = load_spec(root / "theta.toml")
 for member in spec.members():
     print(member.key, member.overrides)

@@ -33,15 +33,17 @@ triangle = runs.start("triangle", root / "triangle", overrides={"setup.n": 300})
 from powdercloud.analysis import front_of, front_positions
 
 front = front_of(circle)
-print(f"front travelled {1e3 * (front.x[-1] - front.x[0]):.1f} mm "
-      f"({front.reduced().x[-1] - front.reduced().x[0]:.0f} a_p) in {1e3 * front.times[-1]:.1f} ms")
+print(
+    f"front travelled {1e3 * (front.x[-1] - front.x[0]):.1f} mm "
+    f"({front.reduced().x[-1] - front.reduced().x[0]:.0f} a_p) in {1e3 * front.times[-1]:.1f} ms"
+)
 print(f"v_f/v_s from {front.speed_over_v_s[1]:.1f} to {front.speed_over_v_s[-1]:.1f}")
 
 # %%
 # The same from the arrays: a trajectory's positions are in m (shape (frames, N, 2)); divided by
 # a_p they are what the pure functions take.
 a_p = circle.params.a_p
-x_front = front_positions(circle.positions / a_p)          # [a_p]
+x_front = front_positions(circle.positions / a_p)  # [a_p]
 assert abs(x_front[-1] - front.reduced().x[-1]) < 1e-9
 
 # %%
@@ -55,8 +57,7 @@ from powdercloud.figures import fig8_heads
 
 found = heads_of(circle)
 for k, (h, r) in enumerate(zip(found.heads, found.reduced().heads)):
-    print(f"head {k}: {len(h.particles)} particles, w_h = {1e3 * h.w_h:.1f} mm = {r.w_h:.1f} a_p, "
-          f"l_h = {1e3 * h.l_h:.1f} mm = {r.l_h:.1f} a_p")
+    print(f"head {k}: {len(h.particles)} particles, w_h = {1e3 * h.w_h:.1f} mm = {r.w_h:.1f} a_p, l_h = {1e3 * h.l_h:.1f} mm = {r.l_h:.1f} a_p")
 
 # %%
 # The figure of Fig. 8 draws the detection itself, from the pure functions on the frame in a_p.
@@ -64,8 +65,7 @@ last = circle.frames[-1].positions  # [a_p]: circle.positions[-1] / a_p
 by_n_prime, by_n = find_heads(last), find_heads(last, index="n")
 shapes = measure_heads(last, by_n_prime)
 targets = [dict(s.targets, w_h=s.w_h, l_h=s.l_h) for s in shapes]
-fig = fig8_heads(last, circle.config.radii, by_n.labels >= 0, by_n_prime.labels >= 0, targets,
-                 a_p=a_p, behind=60)
+fig = fig8_heads(last, circle.config.radii, by_n.labels >= 0, by_n_prime.labels >= 0, targets, a_p=a_p, behind=60)
 
 # %%
 # The frontal angle
@@ -83,9 +83,11 @@ from powdercloud.analysis import frontal_angle_of, thickness_of
 angles = [frontal_angle_of(triangle, k) for k in range(1, len(triangle.frames))]
 phi = np.array([a.phi_f for a in angles])
 ratio = thickness_of(triangle).ratio
-print(f"phi_f over the second half: {np.nanmean(phi[len(phi) // 2:]):.0f} deg (chains of "
-      f"{min(len(a.chain) for a in angles)} to {max(len(a.chain) for a in angles)} particles); "
-      f"head / tail thickness at the end: {ratio:.2f}")
+print(
+    f"phi_f over the second half: {np.nanmean(phi[len(phi) // 2 :]):.0f} deg (chains of "
+    f"{min(len(a.chain) for a in angles)} to {max(len(a.chain) for a in angles)} particles); "
+    f"head / tail thickness at the end: {ratio:.2f}"
+)
 fig_angle, ax = plt.subplots(figsize=(6, 3), layout="constrained")
 ax.plot(1e3 * np.array([a.time for a in angles]), phi)
 ax.set(xlabel="t [ms]", ylabel="φ_f [deg]", title="triangle, N = 300")

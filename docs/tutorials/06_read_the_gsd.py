@@ -34,7 +34,7 @@ with gsd.hoomd.open(path, "r") as frames:
     print("dimensions", last.configuration.dimensions, "box [m]", last.configuration.box[:3])
     print("t =", last.log["powdercloud/time"][0], "s;", list(last.log))
     positions, diameters = last.particles.position, frames[0].particles.diameter  # [m]
-    speeds = (last.particles.velocity ** 2).sum(axis=1) ** 0.5                     # [m/s]
+    speeds = (last.particles.velocity**2).sum(axis=1) ** 0.5  # [m/s]
 
 # %%
 # The last frame, each particle coloured by its speed:
@@ -42,8 +42,7 @@ import matplotlib.pyplot as plt
 from matplotlib.collections import EllipseCollection
 
 fig, ax = plt.subplots(figsize=(8, 3.5), layout="constrained")
-disks = EllipseCollection(diameters, diameters, 0, units="xy", offsets=positions[:, :2],
-                          offset_transform=ax.transData, array=speeds, cmap="viridis")
+disks = EllipseCollection(diameters, diameters, 0, units="xy", offsets=positions[:, :2], offset_transform=ax.transData, array=speeds, cmap="viridis")
 ax.add_collection(disks)
 ax.autoscale_view()
 ax.set(aspect="equal", xlabel="x [m] (down the slope)", ylabel="y [m]")

@@ -239,8 +239,7 @@ class ReplicaBatch:
         fewer than one step.
     """
 
-    def __init__(self, replicas: Sequence[Replica | None], *, kernel: str, frame_interval: float, steps: int,
-                 tile: int | None = None) -> None:
+    def __init__(self, replicas: Sequence[Replica | None], *, kernel: str, frame_interval: float, steps: int, tile: int | None = None) -> None:
         live = [r for r in replicas if r is not None]
         if not live:
             raise ValueError("give at least one replica")
@@ -324,8 +323,9 @@ class ReplicaBatch:
     def _frame_of(self, replica: Replica) -> int:
         return round(replica.time / self.interval)
 
-    def _land(self, slot: int, arrays: tuple, steps: int, evaluations: int, writers: Sequence[Writer],
-              failed: Callable[[int, str], None] | None) -> None:
+    def _land(
+        self, slot: int, arrays: tuple, steps: int, evaluations: int, writers: Sequence[Writer], failed: Callable[[int, str], None] | None
+    ) -> None:
         """Take a replica to its next frame (positions, velocities, overlap, peak overlap after ``steps``
         steps and ``evaluations`` far-field evaluations) and hand the frame to its writers, or stop it
         if it became unphysical."""
@@ -334,11 +334,14 @@ class ReplicaBatch:
         time = (self._frame_of(r) + (steps > 0)) * self.interval  # exact multiples, as the CPU engine's
         problem = None
         if not np.isfinite(v).all():
-            problem = (f"velocities became non-finite by t = {time:.6g} (dimensionless) with dt = {self.h:.4g}: "
-                       "the run is unstable; lower the time step")
+            problem = (
+                f"velocities became non-finite by t = {time:.6g} (dimensionless) with dt = {self.h:.4g}: the run is unstable; lower the time step"
+            )
         elif peak > MAX_OVERLAP:
-            problem = (f"an overlap of {peak:.3g} a_p (limit {MAX_OVERLAP}) appeared by t = {time:.6g} with dt = {self.h:.4g}: "
-                       "the time step is too large for the contact springs; lower it")
+            problem = (
+                f"an overlap of {peak:.3g} a_p (limit {MAX_OVERLAP}) appeared by t = {time:.6g} with dt = {self.h:.4g}: "
+                "the time step is too large for the contact springs; lower it"
+            )
         if problem is not None:
             self.failed.add(slot)
             if failed is None:
@@ -400,7 +403,6 @@ def simulate_batched(
     steps = ExplicitEuler.steps_for(interval, step)
     steps_dt = interval / steps
     batch = ReplicaBatch([Replica(c, params) for c in configs], kernel=kernel, frame_interval=interval, steps=steps, tile=tile)
-    trajs = [Trajectory(c, params, method=Method(kernel=kernel, backend="jax", integrator="euler", dt_s=steps_dt * tu))
-             for c in configs]
+    trajs = [Trajectory(c, params, method=Method(kernel=kernel, backend="jax", integrator="euler", dt_s=steps_dt * tu)) for c in configs]
     batch.run(t_end / tu, [[traj] for traj in trajs])
     return trajs

@@ -54,6 +54,7 @@ _EXIT_HELP = (
     "(bad option or file, output folder not writable, disk full); 130 interrupted (continue with --resume)."
 )
 
+
 class _App(typer.Typer):
     """The typer app, with the parser's own usage errors (bad option values, unknown options) on one
     line like every other error, when run as the ``powdercloud`` command."""
@@ -106,12 +107,7 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _root(
-    version: Annotated[
-        bool,
-        typer.Option("--version", help="Show the version and exit.", callback=_version, is_eager=True),
-    ] = False,
-) -> None:
+def _root(version: Annotated[bool, typer.Option("--version", help="Show the version and exit.", callback=_version, is_eager=True)] = False) -> None:
     pass
 
 
@@ -124,6 +120,7 @@ class CliError(Exception):
 
 
 # ----------------------------------------------------------------------------- logging and errors
+
 
 @contextlib.contextmanager
 def _session(quiet: bool, debug: bool):
@@ -186,10 +183,7 @@ def _describe(exc: BaseException) -> tuple[str, int]:
         if ";" not in msg:
             msg += "; check the options (powdercloud run --help)"
         return msg, EXIT_USAGE
-    return (
-        f"internal error ({type(exc).__name__}: {exc}); rerun with --debug for the traceback and please report it",
-        EXIT_FAILED,
-    )
+    return (f"internal error ({type(exc).__name__}: {exc}); rerun with --debug for the traceback and please report it", EXIT_FAILED)
 
 
 # ----------------------------------------------------------------------------- options of run
@@ -232,8 +226,7 @@ def _config_parameters() -> dict[str, inspect.Parameter]:
         else:
             base = [a for a in get_args(annotation) if a is not type(None)] or [annotation]
             kind, default = Optional[base[0] if base[0] in (int, float) else str], None
-        out[dotted] = inspect.Parameter(f"{table}_{name}", inspect.Parameter.KEYWORD_ONLY, default=default,
-                                        annotation=Annotated[kind, option])
+        out[dotted] = inspect.Parameter(f"{table}_{name}", inspect.Parameter.KEYWORD_ONLY, default=default, annotation=Annotated[kind, option])
     return out
 
 
@@ -241,36 +234,59 @@ _CONFIG_OPTIONS = _config_parameters()
 
 
 def _run_options(
-    target: Annotated[Optional[str], typer.Argument(metavar="[SETUP|CONFIG.toml|MANIFEST.json|STATE.txt]", help=_TARGET_HELP, show_default=False)] = None,
+    target: Annotated[
+        Optional[str], typer.Argument(metavar="[SETUP|CONFIG.toml|MANIFEST.json|STATE.txt]", help=_TARGET_HELP, show_default=False)
+    ] = None,
     *,
     out: Annotated[
         Optional[Path],
-        _opt("--out", "-o", help="Output folder. Default runs/<setup>-<a_p>mm-seed<seed> (with -r<replica> for replica > 0), "
-             "relative to the current folder.", rich_help_panel=_OUTPUT),
+        _opt(
+            "--out",
+            "-o",
+            help="Output folder. Default runs/<setup>-<a_p>mm-seed<seed> (with -r<replica> for replica > 0), relative to the current folder.",
+            rich_help_panel=_OUTPUT,
+        ),
     ] = None,
     overwrite: Annotated[
         bool,
-        _opt("--overwrite", help="Replace a run already in the output folder (removes only the files a run writes). "
-             "Without it an existing run is never touched.", rich_help_panel=_OUTPUT),
+        _opt(
+            "--overwrite",
+            help="Replace a run already in the output folder (removes only the files a run writes). Without it an existing run is never touched.",
+            rich_help_panel=_OUTPUT,
+        ),
     ] = False,
     resume: Annotated[
         Optional[Path],
-        _opt("--resume", metavar="DIR", help="Continue the interrupted run in DIR from its last checkpoint, bit-identical to an uninterrupted "
-             "run; with --t-end-ms, extend a run (finished too) to that later end, frame for frame. No other set-up, physics or time options.", rich_help_panel=_OUTPUT),
+        _opt(
+            "--resume",
+            metavar="DIR",
+            help="Continue the interrupted run in DIR from its last checkpoint, bit-identical to an uninterrupted "
+            "run; with --t-end-ms, extend a run (finished too) to that later end, frame for frame. No other set-up, physics or time options.",
+            rich_help_panel=_OUTPUT,
+        ),
     ] = None,
     checkpoint_every: Annotated[
         float,
-        _opt("--checkpoint-every", help="Wall-clock seconds between checkpoints, >= 0 (taken at the next frame; 0: every frame). "
-             "A checkpoint is also written at the end and on Ctrl-C. Default 60.", rich_help_panel=_OUTPUT),
+        _opt(
+            "--checkpoint-every",
+            help="Wall-clock seconds between checkpoints, >= 0 (taken at the next frame; 0: every frame). "
+            "A checkpoint is also written at the end and on Ctrl-C. Default 60.",
+            rich_help_panel=_OUTPUT,
+        ),
     ] = 60.0,
     dry_run: Annotated[
         bool, _opt("--dry-run", help="Check and resolve everything, print every resolved parameter, write nothing.", rich_help_panel=_OUTPUT)
     ] = False,
     set_: Annotated[
         Optional[list[str]],
-        _opt("--set", metavar="TABLE.FIELD=VALUE", help="Set any config field by its name in a config file, repeatable, e.g. "
-             "--set physics.rho_p=2000 --set run.kernel=rpy; the value is read as in TOML (a bare word is a string). "
-             "The same names as runs.start's overrides.", rich_help_panel=_OUTPUT),
+        _opt(
+            "--set",
+            metavar="TABLE.FIELD=VALUE",
+            help="Set any config field by its name in a config file, repeatable, e.g. "
+            "--set physics.rho_p=2000 --set run.kernel=rpy; the value is read as in TOML (a bare word is a string). "
+            "The same names as runs.start's overrides.",
+            rich_help_panel=_OUTPUT,
+        ),
     ] = None,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="No progress bar or info messages (batch jobs); warnings and errors still show.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Debug messages, and a full traceback on errors.")] = False,
@@ -278,8 +294,19 @@ def _run_options(
     """The options of ``run`` that are not config fields (the signature ``run`` extends)."""
 
 
-def run(target: Optional[str] = None, *, out=None, overwrite=False, resume=None, checkpoint_every=60.0, dry_run=False, set_=None,
-        quiet=False, debug=False, **fields: Any) -> None:
+def run(
+    target: Optional[str] = None,
+    *,
+    out=None,
+    overwrite=False,
+    resume=None,
+    checkpoint_every=60.0,
+    dry_run=False,
+    set_=None,
+    quiet=False,
+    debug=False,
+    **fields: Any,
+) -> None:
     """Run a simulation (default: the paper's circle at a_p = 5 mm, N = 2000, to t = 5 ms).
 
     Writes into the output folder: manifest.json (every resolved parameter, versions, command),
@@ -385,7 +412,12 @@ def _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, cons
         typer.echo(the_plan.settings_text(run_dir))
         return
     run = runs.start(
-        the_plan, run_dir, overwrite=overwrite, checkpoint_every=checkpoint_every, progress=not quiet, console=console,
+        the_plan,
+        run_dir,
+        overwrite=overwrite,
+        checkpoint_every=checkpoint_every,
+        progress=not quiet,
+        console=console,
         command=_command(target, given, run_dir, checkpoint_every),
     )
     _finished(run)
@@ -463,9 +495,16 @@ def thin(
 def analyze(
     run_dirs: Annotated[
         list[Path],
-        typer.Argument(metavar="DIR...", help="Run folders, or folders holding run folders (an ensemble's too); only replicas (runs that differ in their seed alone) are pooled.", show_default=False),
+        typer.Argument(
+            metavar="DIR...",
+            help="Run folders, or folders holding run folders (an ensemble's too); only replicas (runs that differ in their seed alone) are pooled.",
+            show_default=False,
+        ),
     ],
-    out: Annotated[Optional[Path], _opt("--out", "-o", help="Output folder for analysis.json and the figures. Default DIR/analysis for one run, else ./analysis.")] = None,
+    out: Annotated[
+        Optional[Path],
+        _opt("--out", "-o", help="Output folder for analysis.json and the figures. Default DIR/analysis for one run, else ./analysis."),
+    ] = None,
     no_figures: Annotated[bool, _opt("--no-figures", help="Write analysis.json only.")] = False,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Full traceback on errors.")] = False,
@@ -513,37 +552,44 @@ def movie(
 _DASK = "Dask"
 
 
-@app.command(epilog="Exit status: 0 every run finished; 1 a run failed (reported); 2 a usage error; 130 interrupted "
-             "(run the same command again to continue).")
+@app.command(
+    epilog="Exit status: 0 every run finished; 1 a run failed (reported); 2 a usage error; 130 interrupted (run the same command again to continue)."
+)
 def ensemble(
     spec: Annotated[
         Optional[Path],
-        typer.Argument(metavar="[SPEC.toml]", help="Ensemble file: [ensemble], [base] and [[sweep]] tables (see examples/ensemble.toml).",
-                       show_default=False),
+        typer.Argument(
+            metavar="[SPEC.toml]", help="Ensemble file: [ensemble], [base] and [[sweep]] tables (see examples/ensemble.toml).", show_default=False
+        ),
     ] = None,
     out: Annotated[Optional[Path], _opt("--out", "-o", help="Ensemble folder (one run folder per member). Default runs/ensembles/<name>.")] = None,
     status: Annotated[
-        Optional[Path],
-        _opt("--status", metavar="DIR", help="Show how the ensemble in DIR stands (also while another process runs it), and exit."),
+        Optional[Path], _opt("--status", metavar="DIR", help="Show how the ensemble in DIR stands (also while another process runs it), and exit.")
     ] = None,
     executor: Annotated[
         Optional[str],
-        _opt("--executor", help="How the members run: dask (each its own task on the CPU engine) or batched (the replicas of "
-             "a case together in one JAX program, explicit Euler; for a GPU). Default: the file's [ensemble] executor, else dask."),
+        _opt(
+            "--executor",
+            help="How the members run: dask (each its own task on the CPU engine) or batched (the replicas of "
+            "a case together in one JAX program, explicit Euler; for a GPU). Default: the file's [ensemble] executor, else dask.",
+        ),
     ] = None,
     scheduler: Annotated[
         Optional[str],
-        _opt("--scheduler", help="Address of a running Dask scheduler (tcp://host:port) whose workers see the same folders. "
-             "Default: a local cluster of one worker process per run slot.", rich_help_panel=_DASK),
+        _opt(
+            "--scheduler",
+            help="Address of a running Dask scheduler (tcp://host:port) whose workers see the same folders. "
+            "Default: a local cluster of one worker process per run slot.",
+            rich_help_panel=_DASK,
+        ),
     ] = None,
     workers: Annotated[
-        Optional[int], _opt("--workers", help="Worker processes of the local cluster, >= 1. Default: cores / threads per run.",
-                            min=1, rich_help_panel=_DASK)
+        Optional[int],
+        _opt("--workers", help="Worker processes of the local cluster, >= 1. Default: cores / threads per run.", min=1, rich_help_panel=_DASK),
     ] = None,
     threads_per_run: Annotated[int, _opt("--threads-per-run", help="numba threads of each run, >= 1. Default 1.", min=1, rich_help_panel=_DASK)] = 1,
     retries: Annotated[
-        int, _opt("--retries", help="Tries again of a run whose task raised, >= 0, before it is reported. Default 2.", min=0,
-                  rich_help_panel=_DASK)
+        int, _opt("--retries", help="Tries again of a run whose task raised, >= 0, before it is reported. Default 2.", min=0, rich_help_panel=_DASK)
     ] = 2,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="No progress display; warnings and errors still show.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Debug messages, and a full traceback on errors.")] = False,
@@ -566,15 +612,26 @@ def ensemble(
             raise CliError("give an ensemble file SPEC.toml (see examples/ensemble.toml), or --status DIR")
         the_spec = ens.load_spec(spec)
         root = out or Path("runs") / "ensembles" / the_spec.name
-        final = ens.run_ensemble(the_spec, root, scheduler=scheduler, workers=workers, threads_per_run=threads_per_run,
-                                 retries=retries, progress=not quiet, console=console, executor=executor)
+        final = ens.run_ensemble(
+            the_spec,
+            root,
+            scheduler=scheduler,
+            workers=workers,
+            threads_per_run=threads_per_run,
+            retries=retries,
+            progress=not quiet,
+            console=console,
+            executor=executor,
+        )
         typer.echo(final.table())
         if final.count("failed") or not final.done:
             raise typer.Exit(EXIT_FAILED)
 
 
-@app.command(epilog="Exit status: 0 the report was written; 1 a run failed (reported; the report covers the others); 2 a usage "
-             "error; 130 interrupted (run the same command again to continue).")
+@app.command(
+    epilog="Exit status: 0 the report was written; 1 a run failed (reported; the report covers the others); 2 a usage "
+    "error; 130 interrupted (run the same command again to continue)."
+)
 def reproduce(
     replicas: Annotated[int, _opt("--replicas", help="Discovery replicas per case, >= 1. Default 20 (the paper's).", min=1)] = 20,
     confirmation: Annotated[int, _opt("--confirmation", help="Held-out replicas per paper case after those, >= 0. Default 20.", min=0)] = 20,
@@ -585,19 +642,27 @@ def reproduce(
     no_diagnostics: Annotated[bool, _opt("--no-diagnostics", help="Leave out the half-step runs and the set-ups' other readings.")] = False,
     cases: Annotated[Optional[list[str]], _opt("--cases", metavar="PATTERN", help="Run only the cases matching it (fnmatch), repeatable.")] = None,
     runs_dir: Annotated[Path, _opt("--runs-dir", help="Where the runs go (not committed). Default runs/campaign.")] = Path("runs/campaign"),
-    summaries: Annotated[Path, _opt("--summaries", help="Where each run's summary goes and is found again. Default docs/campaign.")] = Path("docs/campaign"),
+    summaries: Annotated[Path, _opt("--summaries", help="Where each run's summary goes and is found again. Default docs/campaign.")] = Path(
+        "docs/campaign"
+    ),
     report_dir: Annotated[Path, _opt("--report-dir", help="Where report.md and report.html go. Default docs.")] = Path("docs"),
     report_only: Annotated[bool, _opt("--report-only", help="Run nothing: write the report from the summaries there are.")] = False,
     reading: Annotated[
         Optional[list[str]],
-        _opt("--reading", metavar="NAME=VALUE", help="A base reading of the paper's words (the ours column), repeatable: "
-             "aggregation=parts|flow, min_head=N, front_test=on|off, merge_distance=D, self_count=included|excluded, "
-             "chain=outermost|nearest, speed_window=frame|sample, front=paper|flow, sizes=centres|edges (docs/model.md, 'Readings')."),
+        _opt(
+            "--reading",
+            metavar="NAME=VALUE",
+            help="A base reading of the paper's words (the ours column), repeatable: "
+            "aggregation=parts|flow, min_head=N, front_test=on|off, merge_distance=D, self_count=included|excluded, "
+            "chain=outermost|nearest, speed_window=frame|sample, front=paper|flow, sizes=centres|edges (docs/model.md, 'Readings').",
+        ),
     ] = None,
     scheduler: Annotated[
         Optional[str], _opt("--scheduler", help="Address of a running Dask scheduler (default: a local cluster).", rich_help_panel=_DASK)
     ] = None,
-    workers: Annotated[Optional[int], _opt("--workers", help="Worker processes. Default: cores / threads per run.", min=1, rich_help_panel=_DASK)] = None,
+    workers: Annotated[
+        Optional[int], _opt("--workers", help="Worker processes. Default: cores / threads per run.", min=1, rich_help_panel=_DASK)
+    ] = None,
     threads_per_run: Annotated[int, _opt("--threads-per-run", help="numba threads of each run, >= 1. Default 1.", min=1, rich_help_panel=_DASK)] = 1,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="No progress display; warnings and errors still show.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Debug messages, and a full traceback on errors.")] = False,
@@ -616,15 +681,31 @@ def reproduce(
         if bad:
             raise CliError(f"--setups {bad[0]!r}: choose among {', '.join(facts.SETUPS)}")
         result = run_campaign(
-            replicas=replicas, confirmation=confirmation, sizes=sizes or list(facts.RADII_MM), setups=chosen, controls=not no_controls,
-            euler=not no_euler, diagnostics=not no_diagnostics, cases=cases or (), runs_dir=runs_dir,
-            summaries_dir=summaries, report_dir=report_dir, run=not report_only, scheduler=scheduler, workers=workers,
-            threads_per_run=threads_per_run, progress=not quiet, console=console, readings=_readings(reading),
+            replicas=replicas,
+            confirmation=confirmation,
+            sizes=sizes or list(facts.RADII_MM),
+            setups=chosen,
+            controls=not no_controls,
+            euler=not no_euler,
+            diagnostics=not no_diagnostics,
+            cases=cases or (),
+            runs_dir=runs_dir,
+            summaries_dir=summaries,
+            report_dir=report_dir,
+            run=not report_only,
+            scheduler=scheduler,
+            workers=workers,
+            threads_per_run=threads_per_run,
+            progress=not quiet,
+            console=console,
+            readings=_readings(reading),
         )
         if result.report is None:
             raise CliError(f"no run summaries in {summaries} yet; run without --report-only first")
-        typer.echo(f"{result.spec.name}: {result.summarised + result.ran} of {len(result.spec.members())} runs summarised "
-                   f"({result.ran} new); wrote {report_dir / 'report.md'} and {report_dir / 'report.html'}")
+        typer.echo(
+            f"{result.spec.name}: {result.summarised + result.ran} of {len(result.spec.members())} runs summarised "
+            f"({result.ran} new); wrote {report_dir / 'report.md'} and {report_dir / 'report.html'}"
+        )
         if result.failed:
             typer.echo(f"failed: {', '.join(result.failed)}", err=True)
             raise typer.Exit(EXIT_FAILED)
@@ -632,7 +713,9 @@ def reproduce(
 
 @app.command(epilog="Exit status: 0 every row passed or is a known limit; 1 a row failed; 2 a usage error (no kept long results).")
 def validate(
-    out: Annotated[Path, _opt("--out", "-o", help="Docs folder: validation.md, and validation/ (figures, the kept long results). Default docs.")] = Path("docs"),
+    out: Annotated[
+        Path, _opt("--out", "-o", help="Docs folder: validation.md, and validation/ (figures, the kept long results). Default docs.")
+    ] = Path("docs"),
     fast: Annotated[bool, _opt("--fast", help="Only the checks that take seconds (as CI runs them): the long cloud ensembles are left out.")] = False,
     recompute: Annotated[bool, _opt("--recompute", help="Measure the long rows again (clouds to N = 10^5, FMM, minutes), not redraw them.")] = False,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,

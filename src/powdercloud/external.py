@@ -57,8 +57,7 @@ from numpy.typing import NDArray
 from .params import PhysicalParams
 from .state import get_plane
 
-__all__ = ["Force", "ForceParams", "ForceError", "ExternalForces", "stiff", "cylinder", "cylinder_touching", "slope_change",
-           "FD_STEP"]
+__all__ = ["Force", "ForceParams", "ForceError", "ExternalForces", "stiff", "cylinder", "cylinder_touching", "slope_change", "FD_STEP"]
 
 ForceFunction = Callable[[NDArray[np.float64], NDArray[np.float64], float, "ForceParams"], Any]
 """``f(positions_m, radii_m, time_s, params) -> forces_N`` (module docstring)."""
@@ -176,8 +175,7 @@ class Force:
             module = importlib.import_module(module_name)
         except Exception as exc:  # noqa: BLE001 - any failure to import is the user's module's, said on one line
             raise ForceError(
-                f"force {path!r}: cannot import module {module_name!r} ({type(exc).__name__}: {exc}); "
-                "install it or put its folder on PYTHONPATH"
+                f"force {path!r}: cannot import module {module_name!r} ({type(exc).__name__}: {exc}); install it or put its folder on PYTHONPATH"
             ) from None
         function: Any = module
         for part in name.split("."):
@@ -275,8 +273,9 @@ class ExternalForces:
             mask |= hit.astype(bool)
         return mask
 
-    def stiffness_product(self, positions: NDArray[np.float64], radii: NDArray[np.float64], time: float,
-                          u: NDArray[np.float64]) -> NDArray[np.float64]:
+    def stiffness_product(
+        self, positions: NDArray[np.float64], radii: NDArray[np.float64], time: float, u: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """``K u`` of the stiff forces (K = -dF/dr on the particles they push, zero elsewhere), by a forward
         difference of at most :data:`FD_STEP` a_p along u; shape (N, D) [k_n a_p per a_p of u]."""
         out = np.zeros_like(u, dtype=np.float64)

@@ -130,8 +130,7 @@ def paper_sizes(a_p_mm: float) -> PaperSizes:
         return SIZES[float(a_p_mm)]
     except KeyError:
         raise ValueError(
-            f"the paper gives set-up sizes only for a_p in {RADII_MM} mm, got {a_p_mm!r}; "
-            "give the size (R, W or D) explicitly for other radii"
+            f"the paper gives set-up sizes only for a_p in {RADII_MM} mm, got {a_p_mm!r}; give the size (R, W or D) explicitly for other radii"
         ) from None
 
 
@@ -179,26 +178,27 @@ class Reported:
 
 REPORTED: Mapping[str, Reported] = {
     "gamma": Reported(
-        {1.0: 1.8e-5, 2.5: 1.2e-4, 5.0: 4.6e-4}, "about", "§4.4, Eq. 11",
-        "γ = 1.8 × 10^-5, 1.2 × 10^-4, and 4.6 × 10^-4 (a_p = 1, 2.5, and 5 mm)"),
-    "circle_v_f_over_v_s": Reported(
-        (30.0, 70.0), "range", "§3.1, Fig. 5a", "ṽ_f ranges from 30 to 70 independent of a_p"),
-    "rectangle_v_f_over_v_s": Reported(
-        (20.0, 28.0), "range", "§3.2, Fig. 6d", "ṽ_f ranges from 20 to 28 independent of a_p"),
+        {1.0: 1.8e-5, 2.5: 1.2e-4, 5.0: 4.6e-4}, "about", "§4.4, Eq. 11", "γ = 1.8 × 10^-5, 1.2 × 10^-4, and 4.6 × 10^-4 (a_p = 1, 2.5, and 5 mm)"
+    ),
+    "circle_v_f_over_v_s": Reported((30.0, 70.0), "range", "§3.1, Fig. 5a", "ṽ_f ranges from 30 to 70 independent of a_p"),
+    "rectangle_v_f_over_v_s": Reported((20.0, 28.0), "range", "§3.2, Fig. 6d", "ṽ_f ranges from 20 to 28 independent of a_p"),
     "triangle_thickness_ratio": Reported(
-        2.0, "above", "§3.3, Fig. 7b",
-        "the thickness in the z direction of the front part is more than twice that of the rear part"),
+        2.0, "above", "§3.3, Fig. 7b", "the thickness in the z direction of the front part is more than twice that of the rear part"
+    ),
     "circle_w_h_over_l_h": Reported(
-        4.0, "about", "§4.2, Fig. 9a",
-        "during the head shrinkage, the ratio between width and layer thickness is maintained "
-        "(w̃_h / l̃_h = 4) except in the early stage"),
+        4.0,
+        "about",
+        "§4.2, Fig. 9a",
+        "during the head shrinkage, the ratio between width and layer thickness is maintained (w̃_h / l̃_h = 4) except in the early stage",
+    ),
     "rectangle_head_count": Reported(
-        {1.0: (17.20, 1.69), 2.5: (13.95, 1.94), 5.0: (14.85, 1.35)}, "mean ± std", "§4.2, the heads of Fig. 6c",
+        {1.0: (17.20, 1.69), 2.5: (13.95, 1.94), 5.0: (14.85, 1.35)},
+        "mean ± std",
+        "§4.2, the heads of Fig. 6c",
         "for the number of heads, the mean and standard deviation of 20 simulations at a_p = 1, 2.5, and "
-        "5 mm are 17.20 ± 1.69, 13.95 ± 1.94, and 14.85 ± 1.35"),
-    "triangle_phi_f_start_deg": Reported(
-        90.0, "about", "§4.3, Fig. 10c", "in the initial condition, φ_f is estimated as approximately 90°"),
-    "triangle_phi_f_end_deg": Reported(
-        60.0, "toward", "§4.3, Fig. 10c", "φ_f approaches 60° from the larger angle as time progresses"),
+        "5 mm are 17.20 ± 1.69, 13.95 ± 1.94, and 14.85 ± 1.35",
+    ),
+    "triangle_phi_f_start_deg": Reported(90.0, "about", "§4.3, Fig. 10c", "in the initial condition, φ_f is estimated as approximately 90°"),
+    "triangle_phi_f_end_deg": Reported(60.0, "toward", "§4.3, Fig. 10c", "φ_f approaches 60° from the larger angle as time progresses"),
 }
 """The numbers the paper reports, by name; radii as a_p [mm] (float) wherever a value is per radius."""

@@ -151,11 +151,7 @@ def _hessian_product(positions, radii, pairs, wall, u, out):
 
 
 def contact_forces(
-    positions: NDArray[np.float64],
-    radii: NDArray[np.float64],
-    pairs: NDArray[np.int64],
-    wall: bool = False,
-    out: NDArray[np.float64] | None = None,
+    positions: NDArray[np.float64], radii: NDArray[np.float64], pairs: NDArray[np.int64], wall: bool = False, out: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], float]:
     """Linear-spring repulsion between overlapping particles and with the slope (Eqs. 2, 10).
 

@@ -39,9 +39,7 @@ def first_layer(positions: ArrayLike, radii: ArrayLike, gap: float = FIRST_LAYER
     return pos[:, -1] - a < gap
 
 
-def forefront_index(
-    positions: ArrayLike, radii: ArrayLike | None = None, plane: str = "xy", gap: float = FIRST_LAYER_GAP
-) -> int:
+def forefront_index(positions: ArrayLike, radii: ArrayLike | None = None, plane: str = "xy", gap: float = FIRST_LAYER_GAP) -> int:
     """Index of the forefront particle: largest x, over the first layer where the slope is a wall.
 
     Parameters
@@ -66,9 +64,7 @@ def forefront_index(
     return int(idx[np.argmax(pos[idx, 0])])
 
 
-def front_position(
-    positions: ArrayLike, radii: ArrayLike | None = None, plane: str = "xy", gap: float = FIRST_LAYER_GAP
-) -> float:
+def front_position(positions: ArrayLike, radii: ArrayLike | None = None, plane: str = "xy", gap: float = FIRST_LAYER_GAP) -> float:
     """x of the forefront particle's centre [a_p] (see :func:`forefront_index`)."""
     pos = _positions(positions)
     return float(pos[forefront_index(pos, radii, plane, gap), 0])

@@ -63,8 +63,11 @@ class Method:
     dt_s: float | None = None
 
     def __post_init__(self) -> None:
-        for what, name, known in (("kernel", self.kernel, KERNELS), ("back end", self.backend, BACKENDS),
-                                  ("integrator", self.integrator, INTEGRATORS)):
+        for what, name, known in (
+            ("kernel", self.kernel, KERNELS),
+            ("back end", self.backend, BACKENDS),
+            ("integrator", self.integrator, INTEGRATORS),
+        ):
             if name not in known:
                 raise ValueError(f"unknown {what} {name!r}; choose one of {', '.join(known)}")
         if self.dt_s is not None and not (isinstance(self.dt_s, (int, float)) and self.dt_s > 0):

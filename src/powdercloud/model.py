@@ -57,8 +57,7 @@ class Model:
     from one step to the next, and the operator of a subset is prepared once."""
 
     @classmethod
-    def for_configuration(cls, config: Configuration, params: PhysicalParams, method: Method | None = None,
-                          forces: Sequence[Force] = ()) -> Model:
+    def for_configuration(cls, config: Configuration, params: PhysicalParams, method: Method | None = None, forces: Sequence[Force] = ()) -> Model:
         """The model of ``config`` with the parameters ``params``, the kernel and mobility back end
         (with its options) of ``method`` (default :class:`~powdercloud.method.Method`) and the external
         ``forces`` (:class:`~powdercloud.external.Force`, in SI; none by default)."""
@@ -126,8 +125,14 @@ class Model:
         """``z_i - a_i`` [a_p], the gap between each particle and the slope; None where no slope repels."""
         return positions[:, -1] - self.radii if self.wall else None
 
-    def stiffness_product(self, positions: NDArray[np.float64], pairs: NDArray[np.int64], u: NDArray[np.float64],
-                          subset: NDArray[np.int64] | None = None, time: float = 0.0) -> NDArray[np.float64]:
+    def stiffness_product(
+        self,
+        positions: NDArray[np.float64],
+        pairs: NDArray[np.int64],
+        u: NDArray[np.float64],
+        subset: NDArray[np.int64] | None = None,
+        time: float = 0.0,
+    ) -> NDArray[np.float64]:
         """``M K u``: the contact Hessian's product (:func:`~powdercloud.forces.contact_hessian_product`),
         with the stiff external forces' at ``time`` [mu a_p / k_n], through the mobility; with ``subset``
         (indices holding every particle in contact) through the mobility of the subset alone,
@@ -150,12 +155,7 @@ class Model:
 
 
 def model_velocities(
-    positions: ArrayLike,
-    radii: ArrayLike,
-    params: PhysicalParams,
-    plane: str,
-    method: Method | None = None,
-    forces: Sequence[Force] = (),
+    positions: ArrayLike, radii: ArrayLike, params: PhysicalParams, plane: str, method: Method | None = None, forces: Sequence[Force] = ()
 ) -> NDArray[np.float64]:
     """The model's particle velocities at one instant (t = 0): gravity, contacts and external forces
     computed, then Eq. (8).

@@ -72,7 +72,7 @@ def _close(positions, i, j, dim, cut2):
 @numba.njit(inline="always")
 def _sort_slice(out, base, m):
     if m > 32:
-        out[base:base + m, 1] = np.sort(out[base:base + m, 1])
+        out[base : base + m, 1] = np.sort(out[base : base + m, 1])
     else:  # insertion sort of the few partners
         for a in range(base + 1, base + m):
             v = out[a, 1]
@@ -187,7 +187,6 @@ def _pairs_dense(positions, cutoff, keys, ncell, ncells):
     return out
 
 
-
 def pairs_within(positions: NDArray[np.floating], cutoff: float) -> NDArray[np.int64]:
     """All pairs ``(i, j)``, ``i < j``, with ``|r_j - r_i| < cutoff``.
 
@@ -289,11 +288,7 @@ class VerletList:
     def update(self, positions: NDArray[np.float64]) -> NDArray[np.int64]:
         """Return pairs valid for ``positions``, rebuilding the list if needed."""
         ref = self._reference
-        if (
-            ref is None
-            or ref.shape != positions.shape
-            or _max_relative_displacement2(positions, ref) > (0.5 * self.skin) ** 2
-        ):
+        if ref is None or ref.shape != positions.shape or _max_relative_displacement2(positions, ref) > (0.5 * self.skin) ** 2:
             self.pairs = pairs_within(positions, self.cutoff + self.skin)
             self._reference = positions.copy()
             self.n_builds += 1

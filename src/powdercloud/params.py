@@ -61,8 +61,7 @@ class PhysicalParams:
             raise ValueError(f"rho_f must be a non-negative density [kg/m^3], got {self.rho_f!r}")
         if not self.rho_p > self.rho_f:
             raise ValueError(
-                f"rho_p ({self.rho_p} kg/m^3) must exceed rho_f ({self.rho_f} kg/m^3): "
-                "buoyant particles do not flow down the slope in this model"
+                f"rho_p ({self.rho_p} kg/m^3) must exceed rho_f ({self.rho_f} kg/m^3): buoyant particles do not flow down the slope in this model"
             )
         if not (0.0 < self.theta_deg < 90.0):
             raise ValueError(f"theta_deg must lie strictly between 0 and 90 degrees, got {self.theta_deg!r}")
@@ -119,11 +118,5 @@ class PhysicalParams:
     def to_dict(self) -> dict[str, float]:
         """SI inputs plus the derived dimensionless quantities, for manifests."""
         out: dict[str, float] = asdict(self)
-        out.update(
-            gamma=self.gamma,
-            v_s=self.v_s,
-            time_unit=self.time_unit,
-            velocity_unit=self.velocity_unit,
-            force_unit=self.force_unit,
-        )
+        out.update(gamma=self.gamma, v_s=self.v_s, time_unit=self.time_unit, velocity_unit=self.velocity_unit, force_unit=self.force_unit)
         return out

@@ -106,8 +106,14 @@ class RunProgress:
         The wall clock [s] (for tests).
     """
 
-    def __init__(self, t_end_ms: float, quiet: bool = False, console: Console | None = None, log_every: float = 0.1,
-                 clock: Callable[[], float] = time.monotonic):
+    def __init__(
+        self,
+        t_end_ms: float,
+        quiet: bool = False,
+        console: Console | None = None,
+        log_every: float = 0.1,
+        clock: Callable[[], float] = time.monotonic,
+    ):
         self.t_end_ms = float(t_end_ms)
         self.quiet = quiet
         self.console = console or Console(stderr=True)
@@ -136,8 +142,9 @@ class RunProgress:
             console=self.console,
         )
         self._bar.start()
-        self._task = self._bar.add_task("run", total=self.t_end_ms, completed=t_ms, t=t_ms, t_end=self.t_end_ms, rate=0.0,
-                                        left="estimating the time left")
+        self._task = self._bar.add_task(
+            "run", total=self.t_end_ms, completed=t_ms, t=t_ms, t_end=self.t_end_ms, rate=0.0, left="estimating the time left"
+        )
         return self
 
     def steps_per_second(self, step: int) -> float:
@@ -178,8 +185,9 @@ class RunProgress:
             self._bar = None
 
 
-def track(items: Iterable[T], what: str, *, total: int | None = None, enabled: bool = True, console: Console | None = None,
-          log_every: float = 0.1) -> Iterator[T]:
+def track(
+    items: Iterable[T], what: str, *, total: int | None = None, enabled: bool = True, console: Console | None = None, log_every: float = 0.1
+) -> Iterator[T]:
     """Iterate over ``items`` and show how far it got: a bar with the count and the time left on a
     terminal, a log line every ``log_every`` of the items elsewhere, nothing when not ``enabled``.
 
@@ -212,8 +220,7 @@ def track(items: Iterable[T], what: str, *, total: int | None = None, enabled: b
                 while next_log <= k / total + 1e-12:
                     next_log += log_every
         return
-    bar = Progress(TextColumn(what), BarColumn(bar_width=24), MofNCompleteColumn(), TimeRemainingColumn(), console=console,
-                   transient=True)
+    bar = Progress(TextColumn(what), BarColumn(bar_width=24), MofNCompleteColumn(), TimeRemainingColumn(), console=console, transient=True)
     with bar:
         task = bar.add_task(what, total=total)
         for item in items:

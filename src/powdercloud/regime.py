@@ -69,8 +69,9 @@ FRONT_SPEEDUP = 60.0
 """The largest mean front speed of the paper's circle over v_s (about 60: docs/report.md)."""
 
 
-def largest_stokesian_radius(rho_p: float, rho_f: float, mu: float, theta_deg: float = 45.0, speedup: float = FRONT_SPEEDUP,
-                             limit: float = 0.1, g: float = 9.81) -> float:
+def largest_stokesian_radius(
+    rho_p: float, rho_f: float, mu: float, theta_deg: float = 45.0, speedup: float = FRONT_SPEEDUP, limit: float = 0.1, g: float = 9.81
+) -> float:
     """The largest particle radius [m] for which Re_p and St stay below ``limit`` at ``speedup`` × v_s.
 
     At v = s v_s with v_s = (2/9) g Δρ sin θ a² / μ (Eq. 5), Re_p = (4 s/9) ρ_f g Δρ sin θ a³ / μ² and

@@ -119,17 +119,14 @@ class Simulation:
         External forces in SI (:mod:`powdercloud.external`); none by default.
     """
 
-    def __init__(self, config: Configuration, params: PhysicalParams, method: Method | None = None,
-                 forces: Sequence[Force] = ()) -> None:
+    def __init__(self, config: Configuration, params: PhysicalParams, method: Method | None = None, forces: Sequence[Force] = ()) -> None:
         self.method = method or Method()
         cls = get_integrator(self.method.integrator)
         self.config = config
         self.params = params
         self.forces = tuple(forces)
         self.model = Model.for_configuration(config, params, self.method, self.forces)
-        self.integrator: Integrator = cls(
-            self.model, self.method.dt(params.time_unit), plane=config.plane, **self.method.integrator_options
-        )
+        self.integrator: Integrator = cls(self.model, self.method.dt(params.time_unit), plane=config.plane, **self.method.integrator_options)
         self.positions = np.array(config.positions, dtype=np.float64)
         self.time = 0.0
         self.step = 0
@@ -141,12 +138,7 @@ class Simulation:
         Returns a dict with ``positions`` (copy, units of a_p), ``time`` (units of mu a_p / k_n),
         ``step`` and ``integrator`` (:meth:`Integrator.state`).
         """
-        return {
-            "positions": self.positions.copy(),
-            "time": self.time,
-            "step": self.step,
-            "integrator": self.integrator.state(),
-        }
+        return {"positions": self.positions.copy(), "time": self.time, "step": self.step, "integrator": self.integrator.state()}
 
     def restore(self, state: dict) -> None:
         """Continue from a :meth:`state` taken at a frame: the next :meth:`run` goes on bit for bit.
@@ -167,13 +159,7 @@ class Simulation:
         v = self.integrator.velocities(self.positions, self.time)
         return Frame(self.step, self.time, self.positions.copy(), v.copy(), self.integrator.max_overlap)
 
-    def run(
-        self,
-        t_end: float,
-        frame_interval: float,
-        writers: Iterable[Writer] = (),
-        progress: Callable[[float], None] | None = None,
-    ) -> None:
+    def run(self, t_end: float, frame_interval: float, writers: Iterable[Writer] = (), progress: Callable[[float], None] | None = None) -> None:
         """Advance to the last multiple of ``frame_interval`` not after ``t_end`` (dimensionless), handing
         a frame to every writer at each multiple (and at the start, unless that frame was written: by an
         earlier :meth:`run`, or by the run a :meth:`restore` continues).  A continued run must sit on
@@ -218,8 +204,14 @@ class Simulation:
 
 
 def simulate(
-    config: Configuration, params: PhysicalParams, t_end: float, frame_interval: float, method: Method | None = None,
-    forces: Sequence[Force] = (), *, progress: bool = False,
+    config: Configuration,
+    params: PhysicalParams,
+    t_end: float,
+    frame_interval: float,
+    method: Method | None = None,
+    forces: Sequence[Force] = (),
+    *,
+    progress: bool = False,
 ) -> Trajectory:
     """Run ``config`` to ``t_end`` and return its frames.
 

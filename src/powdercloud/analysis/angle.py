@@ -150,9 +150,7 @@ def frontal_angle(positions: ArrayLike, radius: float = SEARCH_RADIUS, min_rise:
     return FrontalAngle(phi, chain, centre, direction, excluded)
 
 
-def top_profile(
-    positions: ArrayLike, radii: ArrayLike, bin_width: float = PROFILE_BIN
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def top_profile(positions: ArrayLike, radii: ArrayLike, bin_width: float = PROFILE_BIN) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Top of the flow, ``max(z_i + a_i)`` per bin of ``bin_width`` along x: (bin centres, heights),
     occupied bins only, ordered by x [a_p]."""
     pos = _section_positions(positions)

@@ -31,8 +31,7 @@ from . import angle as angle_mod
 from .front import FIRST_LAYER_GAP
 from .heads import FRONT_TOLERANCE, HEAD_FRACTION, NEIGHBOUR_RADIUS, aggregation_parts, density_indices, group_components, relative_criterion
 
-__all__ = ["MIN_HEAD_SIZE_3D", "PROFILE_BIN_3D", "Head3D", "find_heads_3d", "front_profile", "LobesClefts", "lobes_and_clefts",
-           "slice_angles"]
+__all__ = ["MIN_HEAD_SIZE_3D", "PROFILE_BIN_3D", "Head3D", "find_heads_3d", "front_profile", "LobesClefts", "lobes_and_clefts", "slice_angles"]
 
 MIN_HEAD_SIZE_3D = 43
 """Smallest 3D head: the particles within 4 a_p of one in a close packing at contact (1 + 12 + 6 + 24)."""
@@ -78,8 +77,9 @@ class Head3D:
         return int(len(self.members))
 
 
-def find_heads_3d(positions: ArrayLike, radii: ArrayLike, *, cutoff: float = NEIGHBOUR_RADIUS, fraction: float = HEAD_FRACTION,
-                  min_size: int = MIN_HEAD_SIZE_3D) -> list[Head3D]:
+def find_heads_3d(
+    positions: ArrayLike, radii: ArrayLike, *, cutoff: float = NEIGHBOUR_RADIUS, fraction: float = HEAD_FRACTION, min_size: int = MIN_HEAD_SIZE_3D
+) -> list[Head3D]:
     """The heads of a 3D cloud (module docstring), ordered across the slope."""
     pos = _cloud(positions)
     a = np.asarray(radii, dtype=np.float64)

@@ -37,8 +37,24 @@ from scipy.spatial import cKDTree
 
 from .heads import group_components
 
-__all__ = ["LINK_SPACINGS", "CORE_NEIGHBOURS", "MAJOR_FRACTION", "AXIS_RADIUS", "TORUS_AXIS_FRACTION", "PERSIST",
-           "initial_radius", "clusters", "major_clusters", "CloudShape", "INITIAL_FALL", "initial_speed", "cloud_shape", "falling_series", "FallingEvents", "falling_events"]
+__all__ = [
+    "LINK_SPACINGS",
+    "CORE_NEIGHBOURS",
+    "MAJOR_FRACTION",
+    "AXIS_RADIUS",
+    "TORUS_AXIS_FRACTION",
+    "PERSIST",
+    "initial_radius",
+    "clusters",
+    "major_clusters",
+    "CloudShape",
+    "INITIAL_FALL",
+    "initial_speed",
+    "cloud_shape",
+    "falling_series",
+    "FallingEvents",
+    "falling_events",
+]
 
 LINK_SPACINGS = 2.0
 """Linking length of the clustering in mean spacings d0 of the initial cloud."""

@@ -33,9 +33,7 @@ __all__ = [
 ]
 
 
-def front_positions(
-    positions: ArrayLike, radii: ArrayLike | None = None, plane: str = "xy", gap: float = FIRST_LAYER_GAP
-) -> NDArray[np.float64]:
+def front_positions(positions: ArrayLike, radii: ArrayLike | None = None, plane: str = "xy", gap: float = FIRST_LAYER_GAP) -> NDArray[np.float64]:
     """Front position of every frame: positions of shape (F, N, D) -> x_f of shape (F,) [a_p]."""
     frames = np.asarray(positions, dtype=np.float64)
     if frames.ndim != 3:

@@ -92,6 +92,8 @@ MERGE_DISTANCE = 8.0
 """Groups of head particles of one aggregation part closer than this are one head [a_p] (the reach of n′)."""
 FRONT_SHARE = 0.5
 """A head must be unhidden over at least this share of its lateral bins."""
+
+
 def neighbour_pairs(positions: ArrayLike, cutoff: float = NEIGHBOUR_RADIUS) -> NDArray[np.int64]:
     """All pairs (i < j) with centre distance strictly below ``cutoff``, shape (P, 2)."""
     pos = np.asarray(positions, dtype=np.float64)
@@ -178,9 +180,7 @@ def group_components(mask: ArrayLike, pairs: ArrayLike) -> NDArray[np.int64]:
     return out
 
 
-def merge_close_groups(
-    positions: ArrayLike, groups: ArrayLike, parts: ArrayLike, distance: float = MERGE_DISTANCE
-) -> NDArray[np.int64]:
+def merge_close_groups(positions: ArrayLike, groups: ArrayLike, parts: ArrayLike, distance: float = MERGE_DISTANCE) -> NDArray[np.int64]:
     """Join groups (labels >= 0; -1 = none) of one part whose particles come closer than ``distance``.
 
     Returns relabelled groups 0, 1, ... in order of first appearance of the joined groups.
@@ -257,8 +257,8 @@ def _range_max(values: NDArray[np.float64], lo: NDArray[np.int64], hi: NDArray[n
     ok = hi > lo
     span = hi[ok] - lo[ok]
     level = np.floor(np.log2(span)).astype(np.int64)
-    level -= (2 ** level > span)  # guard log2's rounding at powers of two
-    level += (2 ** (level + 1) <= span)
+    level -= 2**level > span  # guard log2's rounding at powers of two
+    level += 2 ** (level + 1) <= span
     res = np.empty(len(span))
     for k in np.unique(level):
         sel = level == k
@@ -440,8 +440,7 @@ def find_heads(
     HeadDetection
     """
     setting = HeadSettings(include_self, aggregation, merge_distance, min_size, front_share)
-    return find_heads_grid(positions, [setting], index, cutoff=cutoff, fraction=fraction, front_tolerance=front_tolerance,
-                           bin_width=bin_width)[0]
+    return find_heads_grid(positions, [setting], index, cutoff=cutoff, fraction=fraction, front_tolerance=front_tolerance, bin_width=bin_width)[0]
 
 
 def find_heads_grid(

@@ -25,7 +25,6 @@ PROFILE_BIN = 4.0
 particle diameters), so that every bin of a packed edge holds an edge particle."""
 
 
-
 def plane_positions(positions: ArrayLike) -> NDArray[np.float64]:
     """Positions as (N, 2) (x, y) [a_p], or a ValueError naming the shape given."""
     pos = np.asarray(positions, dtype=np.float64)
@@ -130,8 +129,12 @@ def head_shapes(positions: ArrayLike, labels: ArrayLike, n_heads: int, bin_width
     cand = rear[central | none[rh]]  # a head with no central bin takes all its bins
     inner = mem[cand[_first_per_group(h[cand], -x[cand], b[cand])]]
     size = np.bincount(h, minlength=n_heads)
-    return [HeadShape(w_h=float(width[k]), l_h=float(pos[outer[k], 0] - pos[inner[k], 0]),
-                      targets={"left": int(left[k]), "right": int(right[k]), "outer": int(outer[k]), "inner": int(inner[k])},
-                      n_particles=int(size[k])) for k in range(n_heads)]
-
-
+    return [
+        HeadShape(
+            w_h=float(width[k]),
+            l_h=float(pos[outer[k], 0] - pos[inner[k], 0]),
+            targets={"left": int(left[k]), "right": int(right[k]), "outer": int(outer[k]), "inner": int(inner[k])},
+            n_particles=int(size[k]),
+        )
+        for k in range(n_heads)
+    ]

@@ -140,8 +140,15 @@ class Readings:
         return cls(**dict(values))
 
 
-_CHOICES = {"aggregation": ("parts", "flow"), "front_test": ("on", "off"), "self_count": ("included", "excluded"),
-            "chain": ("outermost", "nearest"), "speed_window": ("frame", "sample"), "front": ("paper", "flow"), "sizes": ("centres", "edges")}
+_CHOICES = {
+    "aggregation": ("parts", "flow"),
+    "front_test": ("on", "off"),
+    "self_count": ("included", "excluded"),
+    "chain": ("outermost", "nearest"),
+    "speed_window": ("frame", "sample"),
+    "front": ("paper", "flow"),
+    "sizes": ("centres", "edges"),
+}
 
 DEFAULT = Readings()
 """The default readings."""

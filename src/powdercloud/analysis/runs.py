@@ -47,6 +47,7 @@ __all__ = [
     "json_ready",
 ]
 
+
 def json_ready(obj: Any) -> Any:
     """JSON-safe copy: numpy to Python, NaN/inf to None."""
     if isinstance(obj, dict):
@@ -97,15 +98,20 @@ def measures_dict(m: series.RunMeasures) -> dict:
     """A run's :class:`~.series.RunMeasures` in the layout of :func:`analyze_trajectory` (the
     ``front``, ``samples``, ``heads``, ``final_heads``, ``angle`` and ``thickness`` entries)."""
     out: dict[str, Any] = {}
-    out["front"] = {"times": m.front.times, "x_front": m.front.x_front, "v_f_over_v_s": m.front.v_f_over_v_s,
-                    "half_window": m.front.half_window}
+    out["front"] = {"times": m.front.times, "x_front": m.front.x_front, "v_f_over_v_s": m.front.v_f_over_v_s, "half_window": m.front.half_window}
     if not len(m.sample_times):
         return out
     out["samples"] = {"times": m.sample_times, "frames": m.sample_frames}
     if m.heads is not None and m.final_heads is not None:
         h = m.heads
-        out["heads"] = {"count": h.count.astype(float), "n_head_particles": h.n_head_particles.astype(float), "w_h": h.w_h, "l_h": h.l_h,
-                        "aspect": h.aspect, "v_f_over_v_s": np.asarray(m.front.v_f_over_v_s[m.sample_frames], float)}
+        out["heads"] = {
+            "count": h.count.astype(float),
+            "n_head_particles": h.n_head_particles.astype(float),
+            "w_h": h.w_h,
+            "l_h": h.l_h,
+            "aspect": h.aspect,
+            "v_f_over_v_s": np.asarray(m.front.v_f_over_v_s[m.sample_frames], float),
+        }
         f = m.final_heads
         out["final_heads"] = {"count": f.count, "w_h": f.w_h, "l_h": f.l_h, "n_particles": f.n_particles}
     if m.angle is not None and m.thickness is not None:
@@ -271,8 +277,14 @@ def run_parameters(traj) -> dict[str, Any]:
 def _group_key(traj) -> tuple:
     """``(order, setup, a_p, kernel order, kernel, every other parameter)``: runs pool as replicas only
     when every parameter but their random stream is the same (:func:`run_parameters`)."""
-    return (facts.setup_order(traj.config.name), traj.config.name, round(float(traj.params.a_p), 12),
-            traj.kernel != "paper", traj.kernel, json.dumps(run_parameters(traj), sort_keys=True, default=str))
+    return (
+        facts.setup_order(traj.config.name),
+        traj.config.name,
+        round(float(traj.params.a_p), 12),
+        traj.kernel != "paper",
+        traj.kernel,
+        json.dumps(run_parameters(traj), sort_keys=True, default=str),
+    )
 
 
 @dataclass
@@ -315,8 +327,7 @@ class RunsAnalysis:
         keys = sorted(per_group)
         parameters = {key: json.loads(key[-1]) for key in keys}
         differ = sorted({name for p in parameters.values() for name in p if len({json.dumps(q.get(name)) for q in parameters.values()}) > 1})
-        summaries = [dict(group_summary(per_group[key]), kernel=key[4], parameters={k: parameters[key].get(k) for k in differ})
-                     for key in keys]
+        summaries = [dict(group_summary(per_group[key]), kernel=key[4], parameters={k: parameters[key].get(k) for k in differ}) for key in keys]
         paper_kernel = [g for g in summaries if g["kernel"] == "paper"]  # the paper's w_h(a_p) is for its kernel
         result: dict[str, Any] = {
             "format": "powdercloud-analysis/1",

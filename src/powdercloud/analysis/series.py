@@ -60,14 +60,14 @@ class _Record:
     """A record of arrays: to and from JSON-ready dicts (the cache and analysis.json)."""
 
     def to_dict(self) -> dict[str, Any]:
-        return {f.name: (getattr(self, f.name).tolist() if isinstance(getattr(self, f.name), np.ndarray) else getattr(self, f.name))
-                for f in fields(self)}
+        return {
+            f.name: (getattr(self, f.name).tolist() if isinstance(getattr(self, f.name), np.ndarray) else getattr(self, f.name)) for f in fields(self)
+        }
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]):
         kinds = {f.name: f.metadata.get("dtype") for f in fields(cls)}
-        return cls(**{k: (_array([np.nan if v is None else v for v in data[k]], kinds[k]) if kinds[k] is not None else data[k])
-                      for k in kinds})
+        return cls(**{k: (_array([np.nan if v is None else v for v in data[k]], kinds[k]) if kinds[k] is not None else data[k]) for k in kinds})
 
 
 def _arr(dtype: Any = np.float64) -> Any:
@@ -229,6 +229,7 @@ class RunMeasurements:
         KeyError
             If it was not measured under them (name the readings to :func:`measure_run`).
         """
+
         def pick(store: dict, options: Sequence[str]) -> Any:
             key = readings.only(options)
             if key not in store:
@@ -245,7 +246,8 @@ class RunMeasurements:
         label = lambda r: r.changed()  # noqa: E731
         return {
             "fronts": [[label(r), f.to_dict()] for r, f in self.fronts.items()],
-            "sample_times": self.sample_times.tolist(), "sample_frames": self.sample_frames.tolist(),
+            "sample_times": self.sample_times.tolist(),
+            "sample_frames": self.sample_frames.tolist(),
             "heads": [[label(r), h.to_dict(), f.to_dict()] for r, (h, f) in self.heads.items()],
             "angles": [[label(r), a.to_dict(), e.to_dict()] for r, (a, e) in self.angles.items()],
             "thickness": self.thickness.to_dict() if self.thickness is not None else None,
@@ -257,7 +259,8 @@ class RunMeasurements:
         r = lambda changed: Readings.from_mapping(changed)  # noqa: E731
         return cls(
             fronts={r(k): FrontSeries.from_dict(v) for k, v in data["fronts"]},
-            sample_times=_array(data["sample_times"]), sample_frames=_array(data["sample_frames"], np.int64),
+            sample_times=_array(data["sample_times"]),
+            sample_frames=_array(data["sample_frames"], np.int64),
             heads={r(k): (HeadSeries.from_dict(h), FinalHeads.from_dict(f)) for k, h, f in data["heads"]},
             angles={r(k): (AngleSeries.from_dict(a), AngleSeries.from_dict(e)) for k, a, e in data["angles"]},
             thickness=ThicknessSeries.from_dict(data["thickness"]) if data["thickness"] is not None else None,
@@ -303,9 +306,13 @@ def front_series(times: NDArray, x_front: NDArray, v_s: float, readings: Reading
 
 def head_settings(readings: Readings) -> heads.HeadSettings:
     """The settings of :func:`~.heads.find_heads` that ``readings`` give."""
-    return heads.HeadSettings(include_self=readings.self_count == "included", aggregation=readings.aggregation,
-                              merge_distance=readings.merge_distance, min_size=readings.min_head,
-                              front_share=heads.FRONT_SHARE if readings.front_test == "on" else 0.0)
+    return heads.HeadSettings(
+        include_self=readings.self_count == "included",
+        aggregation=readings.aggregation,
+        merge_distance=readings.merge_distance,
+        min_size=readings.min_head,
+        front_share=heads.FRONT_SHARE if readings.front_test == "on" else 0.0,
+    )
 
 
 def head_size(shape: heads.HeadShape, radii: NDArray, readings: Readings = DEFAULT) -> tuple[float, float]:
@@ -342,8 +349,9 @@ def _head_measures(frames: FrameSet, sample_frames: NDArray[np.int64], keys: Seq
                 rows[name].append(value)
         det, shapes = found[last, r]
         sized = [head_size(s, radii, key) for s in shapes]
-        final = FinalHeads(det.n_heads, _array([w for w, _ in sized]), _array([l_ for _, l_ in sized]),
-                           _array([s.n_particles for s in shapes], np.int64))
+        final = FinalHeads(
+            det.n_heads, _array([w for w, _ in sized]), _array([l_ for _, l_ in sized]), _array([s.n_particles for s in shapes], np.int64)
+        )
         out[key] = (HeadSeries(*(_array(rows[f.name], f.metadata["dtype"]) for f in fields(HeadSeries))), final)
     return out
 
@@ -384,14 +392,18 @@ def measure_run(frames: FrameSet, readings: Sequence[Readings] = (DEFAULT,), sam
     if missing:
         raise ValueError(f"the frames given lack sample frames {missing[:5]}; the heads and angles are measured there")
     if frames.plane == "xy":
-        return RunMeasurements(fronts, sample_times, sample_frames, heads=_head_measures(frames, sample_frames, [r.only(HEAD_KEYS) for r in readings]))
+        return RunMeasurements(
+            fronts, sample_times, sample_frames, heads=_head_measures(frames, sample_frames, [r.only(HEAD_KEYS) for r in readings])
+        )
     if frames.plane != "xz":
         return RunMeasurements(fronts, sample_times, sample_frames)
     kept = np.array(sorted(frames.positions), dtype=np.int64)
     at = np.concatenate([[0], sample_frames])
     early = kept[(times[kept] > 0) & (times[kept] <= EARLY_FRACTION * t_end * (1 + 1e-9))]
-    angles = {Readings(chain=chain): (_angle_series(frames, at, chain), _angle_series(frames, early, chain))
-              for chain in dict.fromkeys(r.chain for r in readings)}
+    angles = {
+        Readings(chain=chain): (_angle_series(frames, at, chain), _angle_series(frames, early, chain))
+        for chain in dict.fromkeys(r.chain for r in readings)
+    }
     th = [angle_mod.thickness_ratio(frames.positions[k], frames.radii) for k in sample_frames.tolist()]
     thickness = ThicknessSeries(_array([x.head for x in th]), _array([x.tail for x in th]), _array([x.ratio for x in th]))
     return RunMeasurements(fronts, sample_times, sample_frames, angles=angles, thickness=thickness)

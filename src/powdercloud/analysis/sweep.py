@@ -66,7 +66,7 @@ def _last_finite(values: Any) -> float:
 def _mean_from(values: Any, fraction: float) -> float:
     """The mean of the finite values from ``fraction`` of the series to its end."""
     v = np.asarray(values, dtype=np.float64)
-    v = v[int(len(v) * fraction):]
+    v = v[int(len(v) * fraction) :]
     v = v[np.isfinite(v)]
     return float(v.mean()) if len(v) else math.nan
 
@@ -119,8 +119,7 @@ def sweep_rows(result: Mapping[str, Any], per_group: Sequence[Sequence[Mapping[s
     """
     rows = []
     for group, analyses in zip(result["groups"], per_group, strict=True):
-        row: dict[str, Any] = {"setup": group["setup"], "a_p_mm": group["a_p_mm"], "kernel": group["kernel"],
-                               "n_replicas": group["n_replicas"]}
+        row: dict[str, Any] = {"setup": group["setup"], "a_p_mm": group["a_p_mm"], "kernel": group["kernel"], "n_replicas": group["n_replicas"]}
         row.update({name: group["parameters"].get(name) for name in swept(result)})
         values = [run_observables(a) for a in analyses]
         for name in OBSERVABLES:
@@ -147,6 +146,7 @@ def as_table(rows: Sequence[Mapping[str, Any]]) -> Any:
     try:
         import pandas as pd
     except ImportError:
+
         def kind(name: str) -> Any:
             values = [row.get(name) for row in rows]
             if all(isinstance(v, (int, float, np.number)) and not isinstance(v, bool) for v in values):
@@ -154,8 +154,7 @@ def as_table(rows: Sequence[Mapping[str, Any]]) -> Any:
             return f"U{max(len(str(v)) for v in values)}"
 
         dtype = [(name, kind(name)) for name in columns]
-        return np.array([tuple(row.get(name) if kind_ is np.float64 else str(row.get(name)) for name, kind_ in dtype)
-                         for row in rows], dtype=dtype)
+        return np.array([tuple(row.get(name) if kind_ is np.float64 else str(row.get(name)) for name, kind_ in dtype) for row in rows], dtype=dtype)
     return pd.DataFrame([{name: row.get(name) for name in columns} for row in rows], columns=columns)
 
 
@@ -167,8 +166,7 @@ def write_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike) -> Pat
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(columns)
     for row in rows:
-        writer.writerow(["" if isinstance(v, float) and math.isnan(v) else ("" if v is None else v)
-                         for v in (row.get(name) for name in columns)])
+        writer.writerow(["" if isinstance(v, float) and math.isnan(v) else ("" if v is None else v) for v in (row.get(name) for name in columns)])
     path.write_text(buffer.getvalue())
     return path
 
@@ -187,7 +185,9 @@ def format_table(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str]) -
         return f"{value:.3g}" + (f" [{lo:.3g}, {hi:.3g}]" if math.isfinite(lo) else "")
 
     header = ["setup", "a_p [mm]", *parameters, "replicas", *(OBSERVABLES[n] for n in shown)]
-    body = [[row["setup"], f"{row['a_p_mm']:g}", *(f"{row[p]}" for p in parameters), str(row["n_replicas"]),
-             *(cell(row, n) for n in shown)] for row in rows]
+    body = [
+        [row["setup"], f"{row['a_p_mm']:g}", *(f"{row[p]}" for p in parameters), str(row["n_replicas"]), *(cell(row, n) for n in shown)]
+        for row in rows
+    ]
     widths = [max(len(line[k]) for line in [header, *body]) for k in range(len(header))]
     return "\n".join("  ".join(text.ljust(w) for text, w in zip(line, widths)).rstrip() for line in [header, *body])

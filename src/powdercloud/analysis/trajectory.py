@@ -71,8 +71,7 @@ class Measured:
     def reduced(self: M) -> M:
         """The same result in the flow's units: lengths over a_p, times over a_p / v_s, speeds over
         v_s (``a_p`` and ``v_s`` then 1); angles, counts and ratios unchanged."""
-        scale = {**{f: self.a_p for f in self.LENGTHS}, **{f: self.a_p / self.v_s for f in self.TIMES},
-                 **{f: self.v_s for f in self.SPEEDS}}
+        scale = {**{f: self.a_p for f in self.LENGTHS}, **{f: self.a_p / self.v_s for f in self.TIMES}, **{f: self.v_s for f in self.SPEEDS}}
         return dataclasses.replace(self, a_p=1.0, v_s=1.0, **{f: _divide(getattr(self, f), s) for f, s in scale.items()})
 
 
@@ -327,8 +326,14 @@ def frontal_angle_of(run: Runlike, frame: int = -1, *, readings: Readings = DEFA
     """
     _, time, pos, units = _frame(run, frame, "xz")
     fa = angle_mod.frontal_angle(pos, pick=readings.chain)
-    return Angle(time=time, phi_f=float(fa.phi_f), chain=np.asarray(fa.chain, dtype=np.int64),
-                 centre=np.asarray(fa.centre, dtype=np.float64) * units["a_p"], direction=np.asarray(fa.direction), **units)
+    return Angle(
+        time=time,
+        phi_f=float(fa.phi_f),
+        chain=np.asarray(fa.chain, dtype=np.int64),
+        centre=np.asarray(fa.centre, dtype=np.float64) * units["a_p"],
+        direction=np.asarray(fa.direction),
+        **units,
+    )
 
 
 def thickness_of(run: Runlike, frame: int = -1) -> Thickness:

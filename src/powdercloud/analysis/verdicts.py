@@ -145,8 +145,9 @@ def bootstrap(replicas: Sequence[T], statistic: Callable[[Sequence[T]], float], 
     return _estimate(value, values, len(items))
 
 
-def resample(values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], draws: int = DRAWS, seed: int = 0,
-             scheme: str = "bootstrap") -> Estimate | tuple[Estimate, ...]:
+def resample(
+    values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], draws: int = DRAWS, seed: int = 0, scheme: str = "bootstrap"
+) -> Estimate | tuple[Estimate, ...]:
     """:func:`bootstrap` of replicas stacked in one array, every draw at once.
 
     Parameters
@@ -175,8 +176,10 @@ def resample(values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], 
         drawn = np.asarray(statistic(x[_picks(n, draws, seed, scheme)]), dtype=np.float64) if n >= 2 else np.full((0, *value.shape[1:]), np.nan)
     if value.ndim == 1:
         return _estimate(float(value[0]), drawn, n) if n >= 2 else Estimate(float(value[0]), math.nan, math.nan, n)
-    return tuple(_estimate(float(value[0, j]), drawn[:, j], n) if n >= 2 else Estimate(float(value[0, j]), math.nan, math.nan, n)
-                 for j in range(value.shape[1]))
+    return tuple(
+        _estimate(float(value[0, j]), drawn[:, j], n) if n >= 2 else Estimate(float(value[0, j]), math.nan, math.nan, n)
+        for j in range(value.shape[1])
+    )
 
 
 def _interval(est: Estimate) -> tuple[float, float] | None:

@@ -44,6 +44,7 @@ __all__ = ["MASTER_SEED", "CONFIRMATION_REPLICAS", "paper_campaign", "reproduce"
 
 log = logging.getLogger("powdercloud")
 
+
 @dataclass(frozen=True)
 class CampaignResult:
     """What :func:`reproduce` did: members summarised before and now, those that failed, the report."""
@@ -113,11 +114,19 @@ def reproduce(
     log.info("campaign %s: %d runs, %d summarised, %d to run", spec.name, len(members), len(have), len(todo))
     if run and todo:
         after = functools.partial(write_summary, root=str(summaries_dir))
-        status = run_ensemble(spec, Path(runs_dir) / spec.name, scheduler=scheduler, workers=workers,
-                              threads_per_run=threads_per_run, progress=progress, console=console, after=after, only=todo)
+        status = run_ensemble(
+            spec,
+            Path(runs_dir) / spec.name,
+            scheduler=scheduler,
+            workers=workers,
+            threads_per_run=threads_per_run,
+            progress=progress,
+            console=console,
+            after=after,
+            only=todo,
+        )
         failed = tuple(s.member.key for s in status.members if s.state == "failed")
     done = [m for m in members if summary_path(summaries_dir, m.key).exists()]
     loaded = [load_summary(summary_path(summaries_dir, m.key)) for m in track(done, "reading summaries", enabled=progress)]
-    report = (write_report(loaded, report_dir, spec=spec, discovery=replicas, readings=readings, workers=workers, progress=progress)
-              if done else None)
+    report = write_report(loaded, report_dir, spec=spec, discovery=replicas, readings=readings, workers=workers, progress=progress) if done else None
     return CampaignResult(spec, len(have), len(done) - len(have), failed, report)

@@ -86,8 +86,14 @@ def _measure_file(path: str, grid: list[dict]) -> dict:
     return measure_summary(load_summary(path), [Readings.from_mapping(r) for r in grid]).to_dict()
 
 
-def measure_cases(cases: Sequence[Case], grids: dict[str, Sequence[Readings]], *, cache: str | os.PathLike | None = None,
-                  workers: int | None = None, progress: bool = False) -> None:
+def measure_cases(
+    cases: Sequence[Case],
+    grids: dict[str, Sequence[Readings]],
+    *,
+    cache: str | os.PathLike | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+) -> None:
     """Measure every summary of ``cases`` under the readings of its set-up (``grids``: set-up to
     readings), filling each case's ``measures``.
 

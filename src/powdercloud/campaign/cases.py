@@ -122,8 +122,7 @@ class Case:
     def subset(self, keep: Callable[[int], bool]) -> Case:
         """The replicas whose index passes ``keep`` (the discovery or the confirmation set), measured as here."""
         rows = [k for k, r in enumerate(self.replicas) if keep(r)]
-        return replace(self, summaries=[self.summaries[k] for k in rows],
-                       measures=[self.measures[k] for k in rows] if self.measures else [])
+        return replace(self, summaries=[self.summaries[k] for k in rows], measures=[self.measures[k] for k in rows] if self.measures else [])
 
 
 def group_cases(summaries: Sequence[RunSummary]) -> dict[str, Case]:

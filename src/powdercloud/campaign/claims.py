@@ -98,8 +98,13 @@ class Test:
     def edges(self, scale: float = 1.0) -> tuple[float, ...]:
         """The bounds the interval is compared with."""
         t = self.tolerance * scale
-        return {"near": (self.target - t, self.target + t), "at least": (self.target - t,), "at most": (self.target + t,),
-                "more": (self.target + t,), "sign": (0.0,)}[self.kind]
+        return {
+            "near": (self.target - t, self.target + t),
+            "at least": (self.target - t,),
+            "at most": (self.target + t,),
+            "more": (self.target + t,),
+            "sign": (0.0,),
+        }[self.kind]
 
     def verdict(self, scale: float = 1.0) -> str:
         """agree, differ or inconclusive with the tolerance times ``scale``."""
@@ -225,6 +230,7 @@ def _quiet(f: Callable) -> Callable:
         with warnings.catch_warnings():  # all-NaN slices: NaN, which the rules read as missing
             warnings.simplefilter("ignore", RuntimeWarning)
             return f(*args, **kwargs)
+
     return wrapped
 
 
@@ -287,8 +293,10 @@ def _speed_range(paper_key: str) -> Callable[[Case, Readings], Outcome]:
         v, _ = _speeds(case, readings)
         top = _est(v, lambda x: np.nanmax(_mean(x)[:, 1:], axis=1))
         end = _est(v, lambda x: np.nanmean(_mean(x)[:, -5:], axis=1))
-        return Outcome(f"largest {top.text()}, end {end.text()}",
-                       (Test("largest", top, "near", hi, RANGE_TOLERANCE * hi), Test("end", end, "near", lo, RANGE_TOLERANCE * lo)))
+        return Outcome(
+            f"largest {top.text()}, end {end.text()}",
+            (Test("largest", top, "near", hi, RANGE_TOLERANCE * hi), Test("end", end, "near", lo, RANGE_TOLERANCE * lo)),
+        )
 
     return measure
 
@@ -298,8 +306,10 @@ def _rise_then_fall(case: Case, readings: Readings) -> Outcome:
     e, half = runs[0].front.half_window, v.shape[1] // 2  # frame e: the earliest centred difference, all after t = 0
     rise = _est(v, lambda x: np.nanmax(_mean(x)[:, e:half], axis=1) / _mean(x)[:, e])
     fall = _est(v, lambda x: np.nanmean(_mean(x)[:, -5:], axis=1) - np.nanmax(_mean(x)[:, e:half], axis=1))
-    return Outcome(f"peak {rise.text()} × the speed at frame {e}, then fall {fall.text()} (v_s)",
-                   (Test("rise", rise, "more", 1.0, RISE_MARGIN), Test("fall", fall, "sign", -1)))
+    return Outcome(
+        f"peak {rise.text()} × the speed at frame {e}, then fall {fall.text()} (v_s)",
+        (Test("rise", rise, "more", 1.0, RISE_MARGIN), Test("fall", fall, "sign", -1)),
+    )
 
 
 def _slow_then_fast(case: Case, readings: Readings) -> Outcome:
@@ -308,8 +318,10 @@ def _slow_then_fast(case: Case, readings: Readings) -> Outcome:
     tm = runs[0].front.times[: v.shape[1]] * 1e3
     early = _est(v, lambda x: _slope(tm[1:half], _mean(x)[:, 1:half]))
     change = _est(v, lambda x: _slope(tm[half:], _mean(x)[:, half:]) - _slope(tm[1:half], _mean(x)[:, 1:half]))
-    return Outcome(f"slope {early.text()} per ms in the first half, {change.text()} steeper in the second",
-                   (Test("early_slope", early, "sign", -1), Test("steepening", change, "sign", -1)))
+    return Outcome(
+        f"slope {early.text()} per ms in the first half, {change.text()} steeper in the second",
+        (Test("early_slope", early, "sign", -1), Test("steepening", change, "sign", -1)),
+    )
 
 
 def _spread(after: float, bound: float) -> Callable[[Case, Readings], Outcome]:
@@ -334,14 +346,17 @@ def _one_head(case: Case, readings: Readings) -> Outcome:
 
 def _aspect(case: Case, readings: Readings) -> Outcome:
     runs = _runs(case, readings)
-    per = np.array([np.nanmean(_late(r.heads.aspect, r.sample_times)) if np.isfinite(_late(r.heads.aspect, r.sample_times)).any()
-                    else np.nan for r in runs])
+    per = np.array(
+        [np.nanmean(_late(r.heads.aspect, r.sample_times)) if np.isfinite(_late(r.heads.aspect, r.sample_times)).any() else np.nan for r in runs]
+    )
     slopes = np.array([_slope(r.sample_times / r.sample_times[-1], r.heads.aspect[None])[0] for r in runs])
     wl = facts.REPORTED["circle_w_h_over_l_h"].value
     e = _est(per, _mean)
     drift = _est(slopes, lambda x: 0.75 * _mean(x))
-    return Outcome(f"{e.text()} after the first quarter, change over the rest {drift.text()}",
-                   (Test("w_over_l", e, "near", wl, APPROX_TOLERANCE * wl), Test("change", drift, "near", 0.0, APPROX_TOLERANCE * wl)))
+    return Outcome(
+        f"{e.text()} after the first quarter, change over the rest {drift.text()}",
+        (Test("w_over_l", e, "near", wl, APPROX_TOLERANCE * wl), Test("change", drift, "near", 0.0, APPROX_TOLERANCE * wl)),
+    )
 
 
 def _shrinks(case: Case, readings: Readings) -> Outcome:
@@ -352,8 +367,10 @@ def _shrinks(case: Case, readings: Readings) -> Outcome:
     sw = _est(w, lambda x: _slope(t, _mean(x)))
     sl = _est(l_, lambda x: _slope(t, _mean(x)))
     early = _est(w, lambda x: _slope(t[:half], _mean(x)[:, :half]) - _slope(t[half:], _mean(x)[:, half:]))
-    return Outcome(f"dw_h/dt {sw.text()}, dl_h/dt {sl.text()} a_p/ms; first half steeper by {early.text()}",
-                   (Test("w_slope", sw, "sign", -1), Test("l_slope", sl, "sign", -1), Test("early_steeper", early, "sign", -1)))
+    return Outcome(
+        f"dw_h/dt {sw.text()}, dl_h/dt {sl.text()} a_p/ms; first half steeper by {early.text()}",
+        (Test("w_slope", sw, "sign", -1), Test("l_slope", sl, "sign", -1), Test("early_steeper", early, "sign", -1)),
+    )
 
 
 def _head_count(case: Case, readings: Readings) -> Outcome:
@@ -376,8 +393,10 @@ def _gaussian(case: Case, readings: Readings) -> Outcome:
 
     skew, ratio = _est(np.arange(len(widths), dtype=np.float64)[:, None], normality, scheme="half")
     n = int(sizes.sum())
-    return Outcome(f"skewness {skew.text()}, distance to the fitted Gaussian over Lilliefors' 5 % value {ratio.text()} ({n} heads)",
-                   (Test("skewness", skew, "near", 0.0, SKEW_TOLERANCE), Test("lilliefors_ratio", ratio, "at most", 1.0)))
+    return Outcome(
+        f"skewness {skew.text()}, distance to the fitted Gaussian over Lilliefors' 5 % value {ratio.text()} ({n} heads)",
+        (Test("skewness", skew, "near", 0.0, SKEW_TOLERANCE), Test("lilliefors_ratio", ratio, "at most", 1.0)),
+    )
 
 
 # ----------------------------------------------------------------------------- the cross-section
@@ -400,8 +419,10 @@ def _phi_start_median(case: Case, readings: Readings) -> Outcome:
     a, runs = _angles(case, readings)
     single = np.mean([r.angle.chain_length[0] <= 1 for r in runs])
     e = _est(a[:, 0], _quiet(lambda x: np.nanmedian(x, axis=1)))
-    return Outcome(f"median {e.text()}° ({single:.0%} of the replicas have a one-particle chain, no angle)",
-                   (Test("phi_0_median", e, "near", p0, QUOTED_TOLERANCE * p0),))
+    return Outcome(
+        f"median {e.text()}° ({single:.0%} of the replicas have a one-particle chain, no angle)",
+        (Test("phi_0_median", e, "near", p0, QUOTED_TOLERANCE * p0),),
+    )
 
 
 def _phi_end(case: Case, readings: Readings) -> Outcome:
@@ -409,14 +430,17 @@ def _phi_end(case: Case, readings: Readings) -> Outcome:
     a, _ = _angles(case, readings)
     late = _est(a, lambda x: np.nanmean(_mean(x)[:, -4:], axis=1))
     approach = _est(a, lambda x: np.nanmean(_mean(x)[:, -4:], axis=1) - _mean(x)[:, 0])
-    return Outcome(f"{late.text()}° over the last 4 samples, {approach.text()}° from t = 0",
-                   (Test("phi_late", late, "near", p1, QUOTED_TOLERANCE * p1), Test("from_above", approach, "sign", -1)))
+    return Outcome(
+        f"{late.text()}° over the last 4 samples, {approach.text()}° from t = 0",
+        (Test("phi_late", late, "near", p1, QUOTED_TOLERANCE * p1), Test("from_above", approach, "sign", -1)),
+    )
 
 
 def _phi_spread(case: Case, readings: Readings) -> Outcome:
     a, _ = _angles(case, readings)
-    change = _est(a, lambda x: np.nanmean(np.nanstd(x[:, :, -5:], axis=1, ddof=1), axis=1)
-                  - np.nanmean(np.nanstd(x[:, :, 1:6], axis=1, ddof=1), axis=1))
+    change = _est(
+        a, lambda x: np.nanmean(np.nanstd(x[:, :, -5:], axis=1, ddof=1), axis=1) - np.nanmean(np.nanstd(x[:, :, 1:6], axis=1, ddof=1), axis=1)
+    )
     return Outcome(f"std over the last 5 samples minus the first 5: {change.text()}°", (Test("std_change", change, "sign", -1),))
 
 
@@ -432,47 +456,162 @@ SIZED = (*HEAD_OPTIONS, "sizes")
 SPEED = ("speed_window",)
 SECTION_SPEED = ("speed_window", "front")
 CLAIMS: tuple[Claim, ...] = (
-    Claim("circle-vf-range", "circle", "v_f/v_s ranges from 30 to 70", "30–70 (§3.1, Fig. 5a)",
-          f"largest of the mean curve ≈ 70 and its end (last 5 frames) ≈ 30, each ± {RANGE_TOLERANCE:.0%}", SPEED,
-          _speed_range("circle_v_f_over_v_s")),
-    Claim("circle-vf-trend", "circle", "v_f/v_s rises early, then falls", "increases significantly early, then decreases gradually (§3.1)",
-          f"the mean curve's peak over the first half more than {RISE_MARGIN:.0%} above its speed at the earliest centred difference "
-          "(the frame one half-window after t = 0), and its end below that peak", SPEED, _rise_then_fall),
-    Claim("circle-vf-spread", "circle", "spread of v_f/v_s across replicas", "small against the mean (§3.1)",
-          "std / mean across replicas, averaged over the frames, below 0.1", SPEED, _spread(0.0, 0.1)),
-    Claim("circle-one-head", "circle", "one crescent head", "a single head (§3.1, Fig. 4)",
-          f"one head at {1 - ONE_HEAD_TOLERANCE:.0%} of the 20 sample times or more", HEADS, _one_head),
-    Claim("circle-w-over-l", "circle", "w_h/l_h while the head shrinks", "= 4, maintained except early (§4.2, Fig. 9a)",
-          f"mean after the first quarter ≈ 4 and its change over the rest ≈ 0, each ± {APPROX_TOLERANCE:.0%} of 4", SIZED, _aspect),
-    Claim("circle-shrinks", "circle", "w_h and l_h shrink, fastest early", "both decrease, the rate high early (§4.2, Fig. 9a)",
-          "slopes of the mean w_h and l_h below 0, and w_h's slope steeper in the first half", SIZED, _shrinks),
-    Claim("rectangle-vf-range", "rectangle", "v_f/v_s ranges from 20 to 28", "20–28 (§3.2, Fig. 6d)",
-          f"largest of the mean curve ≈ 28 and its end ≈ 20, each ± {RANGE_TOLERANCE:.0%}", SPEED, _speed_range("rectangle_v_f_over_v_s")),
-    Claim("rectangle-vf-trend", "rectangle", "v_f/v_s falls slowly, then faster", "decreases gradually, then faster (§3.2)",
-          "slope of the mean curve below 0 in the first half, and steeper in the second", SPEED, _slow_then_fast),
-    Claim("rectangle-heads", "rectangle", "heads at t_end", "17.20 ± 1.69, 13.95 ± 1.94, 14.85 ± 1.35 (§4.2)",
-          f"mean count ≈ the paper's ± {QUOTED_TOLERANCE:.0%}", HEADS, _head_count),
-    Claim("rectangle-gauss", "rectangle", "w_h distribution", "symmetric, fitted well by a Gaussian (§4.2, Fig. 9b)",
-          f"skewness of the pooled widths ≈ 0 ± {SKEW_TOLERANCE}, and their Kolmogorov distance to the fitted Gaussian below "
-          f"Lilliefors' {GAUSS_LEVEL:.0%} critical value at the pooled size; intervals by half-samples of replicas (no width repeated)",
-          SIZED, _gaussian),
-    Claim("triangle-vf-trend", "triangle", "v_f/v_s rises, then falls", "increases significantly with the cluster, then decreases (§3.3, Fig. 7d)",
-          f"the mean curve's peak over the first half more than {RISE_MARGIN:.0%} above its speed at the earliest centred difference, "
-          "and its end below that peak", SECTION_SPEED, _rise_then_fall),
-    Claim("triangle-vf-spread", "triangle", "spread of v_f/v_s after the head forms", "negligibly small (§3.3)",
-          "std / mean across replicas after the first quarter below 0.05", SECTION_SPEED, _spread(0.25, 0.05)),
-    Claim("triangle-head-tail", "triangle", "head thicker than twice the tail", "more than twice (§3.3, Fig. 7b)",
-          "head / tail thickness after the first quarter above 2 (the paper's bound; it cannot discriminate: ours is about 10)", (),
-          _head_tail),
-    Claim("triangle-phi-start", "triangle", "φ_f at t = 0 (mean)", "≈ 90° (§4.3)", f"mean over replicas ≈ 90° ± {QUOTED_TOLERANCE:.0%}",
-          ("chain",), _phi_start),
-    Claim("triangle-phi-start-median", "triangle", "φ_f at t = 0 (median)", "≈ 90° (§4.3)",
-          f"median over replicas ≈ 90° ± {QUOTED_TOLERANCE:.0%}, robust to the outlying initial chains (pre-registered before the "
-          "confirmation runs)", ("chain",), _phi_start_median),
-    Claim("triangle-phi-end", "triangle", "φ_f approaches 60° from above", "→ 60° from a larger angle (§4.3, Fig. 10c)",
-          f"mean of the last 4 samples ≈ 60° ± {QUOTED_TOLERANCE:.0%}, and below the mean at t = 0", ("chain",), _phi_end),
-    Claim("triangle-phi-spread", "triangle", "the spread of φ_f decreases", "decreases with time (§4.3)",
-          "std across replicas over the last 5 samples minus that over the first 5, below 0", ("chain",), _phi_spread),
+    Claim(
+        "circle-vf-range",
+        "circle",
+        "v_f/v_s ranges from 30 to 70",
+        "30–70 (§3.1, Fig. 5a)",
+        f"largest of the mean curve ≈ 70 and its end (last 5 frames) ≈ 30, each ± {RANGE_TOLERANCE:.0%}",
+        SPEED,
+        _speed_range("circle_v_f_over_v_s"),
+    ),
+    Claim(
+        "circle-vf-trend",
+        "circle",
+        "v_f/v_s rises early, then falls",
+        "increases significantly early, then decreases gradually (§3.1)",
+        f"the mean curve's peak over the first half more than {RISE_MARGIN:.0%} above its speed at the earliest centred difference "
+        "(the frame one half-window after t = 0), and its end below that peak",
+        SPEED,
+        _rise_then_fall,
+    ),
+    Claim(
+        "circle-vf-spread",
+        "circle",
+        "spread of v_f/v_s across replicas",
+        "small against the mean (§3.1)",
+        "std / mean across replicas, averaged over the frames, below 0.1",
+        SPEED,
+        _spread(0.0, 0.1),
+    ),
+    Claim(
+        "circle-one-head",
+        "circle",
+        "one crescent head",
+        "a single head (§3.1, Fig. 4)",
+        f"one head at {1 - ONE_HEAD_TOLERANCE:.0%} of the 20 sample times or more",
+        HEADS,
+        _one_head,
+    ),
+    Claim(
+        "circle-w-over-l",
+        "circle",
+        "w_h/l_h while the head shrinks",
+        "= 4, maintained except early (§4.2, Fig. 9a)",
+        f"mean after the first quarter ≈ 4 and its change over the rest ≈ 0, each ± {APPROX_TOLERANCE:.0%} of 4",
+        SIZED,
+        _aspect,
+    ),
+    Claim(
+        "circle-shrinks",
+        "circle",
+        "w_h and l_h shrink, fastest early",
+        "both decrease, the rate high early (§4.2, Fig. 9a)",
+        "slopes of the mean w_h and l_h below 0, and w_h's slope steeper in the first half",
+        SIZED,
+        _shrinks,
+    ),
+    Claim(
+        "rectangle-vf-range",
+        "rectangle",
+        "v_f/v_s ranges from 20 to 28",
+        "20–28 (§3.2, Fig. 6d)",
+        f"largest of the mean curve ≈ 28 and its end ≈ 20, each ± {RANGE_TOLERANCE:.0%}",
+        SPEED,
+        _speed_range("rectangle_v_f_over_v_s"),
+    ),
+    Claim(
+        "rectangle-vf-trend",
+        "rectangle",
+        "v_f/v_s falls slowly, then faster",
+        "decreases gradually, then faster (§3.2)",
+        "slope of the mean curve below 0 in the first half, and steeper in the second",
+        SPEED,
+        _slow_then_fast,
+    ),
+    Claim(
+        "rectangle-heads",
+        "rectangle",
+        "heads at t_end",
+        "17.20 ± 1.69, 13.95 ± 1.94, 14.85 ± 1.35 (§4.2)",
+        f"mean count ≈ the paper's ± {QUOTED_TOLERANCE:.0%}",
+        HEADS,
+        _head_count,
+    ),
+    Claim(
+        "rectangle-gauss",
+        "rectangle",
+        "w_h distribution",
+        "symmetric, fitted well by a Gaussian (§4.2, Fig. 9b)",
+        f"skewness of the pooled widths ≈ 0 ± {SKEW_TOLERANCE}, and their Kolmogorov distance to the fitted Gaussian below "
+        f"Lilliefors' {GAUSS_LEVEL:.0%} critical value at the pooled size; intervals by half-samples of replicas (no width repeated)",
+        SIZED,
+        _gaussian,
+    ),
+    Claim(
+        "triangle-vf-trend",
+        "triangle",
+        "v_f/v_s rises, then falls",
+        "increases significantly with the cluster, then decreases (§3.3, Fig. 7d)",
+        f"the mean curve's peak over the first half more than {RISE_MARGIN:.0%} above its speed at the earliest centred difference, "
+        "and its end below that peak",
+        SECTION_SPEED,
+        _rise_then_fall,
+    ),
+    Claim(
+        "triangle-vf-spread",
+        "triangle",
+        "spread of v_f/v_s after the head forms",
+        "negligibly small (§3.3)",
+        "std / mean across replicas after the first quarter below 0.05",
+        SECTION_SPEED,
+        _spread(0.25, 0.05),
+    ),
+    Claim(
+        "triangle-head-tail",
+        "triangle",
+        "head thicker than twice the tail",
+        "more than twice (§3.3, Fig. 7b)",
+        "head / tail thickness after the first quarter above 2 (the paper's bound; it cannot discriminate: ours is about 10)",
+        (),
+        _head_tail,
+    ),
+    Claim(
+        "triangle-phi-start",
+        "triangle",
+        "φ_f at t = 0 (mean)",
+        "≈ 90° (§4.3)",
+        f"mean over replicas ≈ 90° ± {QUOTED_TOLERANCE:.0%}",
+        ("chain",),
+        _phi_start,
+    ),
+    Claim(
+        "triangle-phi-start-median",
+        "triangle",
+        "φ_f at t = 0 (median)",
+        "≈ 90° (§4.3)",
+        f"median over replicas ≈ 90° ± {QUOTED_TOLERANCE:.0%}, robust to the outlying initial chains (pre-registered before the confirmation runs)",
+        ("chain",),
+        _phi_start_median,
+    ),
+    Claim(
+        "triangle-phi-end",
+        "triangle",
+        "φ_f approaches 60° from above",
+        "→ 60° from a larger angle (§4.3, Fig. 10c)",
+        f"mean of the last 4 samples ≈ 60° ± {QUOTED_TOLERANCE:.0%}, and below the mean at t = 0",
+        ("chain",),
+        _phi_end,
+    ),
+    Claim(
+        "triangle-phi-spread",
+        "triangle",
+        "the spread of φ_f decreases",
+        "decreases with time (§4.3)",
+        "std across replicas over the last 5 samples minus that over the first 5, below 0",
+        ("chain",),
+        _phi_spread,
+    ),
 )
 """Every claim of the paper the report tests."""
 
@@ -497,14 +636,29 @@ def evaluate(claim: Claim, case: Case, base: Readings = DEFAULT) -> Row:
     """``claim`` on ``case`` under every combination of its readings (``base`` first) and at every tolerance scale."""
     outcomes = {r: claim.measure(case, r) for r in combinations(claim.readings, base)}
     first = outcomes[base]
-    grid = [GridPoint(r.changed(), o.ours, o.verdict(), {s: o.verdict(s) for s in TOLERANCE_SCALES},
-                      {k: vars(e) for k, e in o.estimates.items()}) for r, o in outcomes.items()]
+    grid = [
+        GridPoint(r.changed(), o.ours, o.verdict(), {s: o.verdict(s) for s in TOLERANCE_SCALES}, {k: vars(e) for k, e in o.estimates.items()})
+        for r, o in outcomes.items()
+    ]
     by_scale = {s: V.across_readings({k: o.verdict(s) for k, o in outcomes.items()}) for s in TOLERANCE_SCALES}
     counts = {v: sum(p.verdict == v for p in grid) for v in V.VERDICTS if any(p.verdict == v for p in grid)}
     tolerance = "none" if not first.scalable else ("robust" if len(set(by_scale.values())) == 1 else "not robust")
-    return Row(f"{claim.key}-{case.a_p_mm:g}", case.name, f"{claim.quantity} ({case.a_p_mm:g} mm)", claim.paper, claim.rule, case.n,
-               first.ours, by_scale[1.0], by_scale, tolerance, counts, grid, {k: vars(e) for k, e in first.estimates.items()},
-               replicas_needed(first, case.n))
+    return Row(
+        f"{claim.key}-{case.a_p_mm:g}",
+        case.name,
+        f"{claim.quantity} ({case.a_p_mm:g} mm)",
+        claim.paper,
+        claim.rule,
+        case.n,
+        first.ours,
+        by_scale[1.0],
+        by_scale,
+        tolerance,
+        counts,
+        grid,
+        {k: vars(e) for k, e in first.estimates.items()},
+        replicas_needed(first, case.n),
+    )
 
 
 def grid_of(setup: str, base: Readings = DEFAULT) -> list[Readings]:

@@ -10,8 +10,18 @@ from .. import facts
 from ..ensemble import EnsembleSpec
 from ..integrators.rkc import DEFAULT_DELTA
 
-__all__ = ["MASTER_SEED", "CONTROL_SIZE_MM", "CHECK_REPLICAS", "EULER_SETUPS", "CONFIRMATION_REPLICAS", "CONVERGENCE_REPLICAS",
-           "CONVERGENCE_OPTIONS", "SETUP_READINGS", "SETUP_READING_REPLICAS", "paper_campaign"]
+__all__ = [
+    "MASTER_SEED",
+    "CONTROL_SIZE_MM",
+    "CHECK_REPLICAS",
+    "EULER_SETUPS",
+    "CONFIRMATION_REPLICAS",
+    "CONVERGENCE_REPLICAS",
+    "CONVERGENCE_OPTIONS",
+    "SETUP_READINGS",
+    "SETUP_READING_REPLICAS",
+    "paper_campaign",
+]
 
 MASTER_SEED = 20200211
 """The campaign's master seed (every member's packing seed derives from it)."""
@@ -71,15 +81,30 @@ def paper_campaign(
         sweeps.append({"setup.name": euler_setups, "physics.a_p_mm": [CONTROL_SIZE_MM], "run.integrator": ["euler"], "replicas": checks})
     if diagnostics:
         if euler_setups:
-            sweeps.append({"setup.name": euler_setups, "physics.a_p_mm": [CONTROL_SIZE_MM], "run.integrator_options": [dict(CONVERGENCE_OPTIONS)],
-                           "replicas": min(CONVERGENCE_REPLICAS, replicas)})
+            sweeps.append(
+                {
+                    "setup.name": euler_setups,
+                    "physics.a_p_mm": [CONTROL_SIZE_MM],
+                    "run.integrator_options": [dict(CONVERGENCE_OPTIONS)],
+                    "replicas": min(CONVERGENCE_REPLICAS, replicas),
+                }
+            )
         for reading in SETUP_READINGS:
             if reading["setup.name"][0] in setups:
                 sweeps.append({**reading, "physics.a_p_mm": paper["physics.a_p_mm"], "replicas": min(SETUP_READING_REPLICAS, replicas)})
     if confirmation:
         sweeps[0] = {**paper, "replicas": replicas + confirmation}
-    tag = (f"r{replicas}" + (f"c{confirmation}" if confirmation else "") + "-" + "-".join(f"{float(s):g}" for s in sizes) + "mm-"
-           + "-".join(setups) + ("" if controls else "-nocontrols") + ("" if euler else "-noeuler") + ("-diagnostics" if diagnostics else ""))
+    tag = (
+        f"r{replicas}"
+        + (f"c{confirmation}" if confirmation else "")
+        + "-"
+        + "-".join(f"{float(s):g}" for s in sizes)
+        + "mm-"
+        + "-".join(setups)
+        + ("" if controls else "-nocontrols")
+        + ("" if euler else "-noeuler")
+        + ("-diagnostics" if diagnostics else "")
+    )
     tables: dict[str, Any] = {"setup": {"n": facts.N}}
     for table, fields in (base or {}).items():
         tables.setdefault(table, {}).update(fields)

@@ -83,8 +83,16 @@ def paired_effect(default: Case, other: Case, readings: Readings = DEFAULT) -> l
     common = sorted(set(mine) & set(theirs))
     out = []
     for name, f in QUANTITIES.get(default.setup, {}).items():
-        out.append(Difference(default.name, name, _mean([f(mine[k]) for k in common]), _mean([f(theirs[k]) for k in common]),
-                              _mean([f(theirs[k]) - f(mine[k]) for k in common]), len(common)))
+        out.append(
+            Difference(
+                default.name,
+                name,
+                _mean([f(mine[k]) for k in common]),
+                _mean([f(theirs[k]) for k in common]),
+                _mean([f(theirs[k]) - f(mine[k]) for k in common]),
+                len(common),
+            )
+        )
     return out
 
 
@@ -172,6 +180,17 @@ def physical_meaning(circles: list[Case], readings: Readings = DEFAULT) -> list[
         curves = np.stack([r.front.v_f_over_v_s for r in runs])
         peak = float(np.nanmax(np.nanmean(curves, axis=0)[1:])) * p.v_s
         at_peak = regime(p, peak, SOUND_SPEED_AIR)
-        out.append(Meaning(c.a_p_mm, p.v_s, peak, regime(p, p.v_s).reynolds, at_peak.reynolds, at_peak.stokes, at_peak.mach,
-                           response_time(p), float(runs[0].front.times[-1])))
+        out.append(
+            Meaning(
+                c.a_p_mm,
+                p.v_s,
+                peak,
+                regime(p, p.v_s).reynolds,
+                at_peak.reynolds,
+                at_peak.stokes,
+                at_peak.mach,
+                response_time(p),
+                float(runs[0].front.times[-1]),
+            )
+        )
     return out

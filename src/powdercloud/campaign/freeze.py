@@ -40,19 +40,40 @@ def rules() -> dict[str, Any]:
     """Everything that decides a verdict, as JSON-ready data (module docstring)."""
     c = claims
     data = {
-        "claims": [{"key": k.key, "setup": k.setup, "quantity": k.quantity, "paper": k.paper, "rule": k.rule, "readings": list(k.readings)}
-                   for k in c.CLAIMS],
-        "tolerances": {"range": c.RANGE_TOLERANCE, "approx": c.APPROX_TOLERANCE, "quoted": c.QUOTED_TOLERANCE, "rise_margin": c.RISE_MARGIN,
-                       "one_head": c.ONE_HEAD_TOLERANCE, "skew": c.SKEW_TOLERANCE, "gauss_level": c.GAUSS_LEVEL,
-                       "scales": list(c.TOLERANCE_SCALES)},
+        "claims": [
+            {"key": k.key, "setup": k.setup, "quantity": k.quantity, "paper": k.paper, "rule": k.rule, "readings": list(k.readings)} for k in c.CLAIMS
+        ],
+        "tolerances": {
+            "range": c.RANGE_TOLERANCE,
+            "approx": c.APPROX_TOLERANCE,
+            "quoted": c.QUOTED_TOLERANCE,
+            "rise_margin": c.RISE_MARGIN,
+            "one_head": c.ONE_HEAD_TOLERANCE,
+            "skew": c.SKEW_TOLERANCE,
+            "gauss_level": c.GAUSS_LEVEL,
+            "scales": list(c.TOLERANCE_SCALES),
+        },
         "checks": {"no_drag_change": checks.NO_DRAG_CHANGE},
         "comparisons": {"step_claims": list(discussion.STEP_CLAIMS), "quantities": {k: list(v) for k, v in discussion.QUANTITIES.items()}},
         "readings": {"default": asdict(DEFAULT), "alternatives": {k: list(v) for k, v in ALTERNATIVES.items()}},
-        "analysis": {"neighbour_radius": heads.NEIGHBOUR_RADIUS, "head_fraction": heads.HEAD_FRACTION, "front_tolerance": heads.FRONT_TOLERANCE,
-                     "front_share": heads.FRONT_SHARE, "profile_bin": heads.PROFILE_BIN, "search_radius": angle.SEARCH_RADIUS,
-                     "samples": facts.SAMPLES, "early_fraction": series.EARLY_FRACTION},
-        "statistics": {"draws": verdicts.DRAWS, "level": verdicts.LEVEL, "seed": 0, "schemes": list(verdicts.SCHEMES),
-                       "lilliefors_draws": stats.LILLIEFORS_DRAWS, "lilliefors_sizes": list(stats.LILLIEFORS_SIZES)},
+        "analysis": {
+            "neighbour_radius": heads.NEIGHBOUR_RADIUS,
+            "head_fraction": heads.HEAD_FRACTION,
+            "front_tolerance": heads.FRONT_TOLERANCE,
+            "front_share": heads.FRONT_SHARE,
+            "profile_bin": heads.PROFILE_BIN,
+            "search_radius": angle.SEARCH_RADIUS,
+            "samples": facts.SAMPLES,
+            "early_fraction": series.EARLY_FRACTION,
+        },
+        "statistics": {
+            "draws": verdicts.DRAWS,
+            "level": verdicts.LEVEL,
+            "seed": 0,
+            "schemes": list(verdicts.SCHEMES),
+            "lilliefors_draws": stats.LILLIEFORS_DRAWS,
+            "lilliefors_sizes": list(stats.LILLIEFORS_SIZES),
+        },
         "campaign": {"discovery": facts.REPLICAS, "confirmation": CONFIRMATION_REPLICAS, "master_seed": MASTER_SEED},
         "reported": {name: asdict(r) for name, r in facts.REPORTED.items()},
     }

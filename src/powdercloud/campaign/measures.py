@@ -27,8 +27,9 @@ def _gyration(p: np.ndarray) -> tuple[float, float]:
     return float(np.sqrt(ev.sum())), float(np.sqrt(ev[-1] / max(ev[0], 1e-300)))
 
 
-def measure_extras(positions: Mapping[int, np.ndarray], times_s: Mapping[int, float], samples: Sequence[int], radii: np.ndarray,
-                   plane: str) -> dict[str, Any]:
+def measure_extras(
+    positions: Mapping[int, np.ndarray], times_s: Mapping[int, float], samples: Sequence[int], radii: np.ndarray, plane: str
+) -> dict[str, Any]:
     """The extra measurements of one run.
 
     Parameters
@@ -88,6 +89,11 @@ def measure_extras(positions: Mapping[int, np.ndarray], times_s: Mapping[int, fl
             len_first.append(len(chain))
             len_front.append(len(angle_mod.frontal_angle(p).chain))
             psi.append(order.mean_psi6(p, angle_mod.head_region(p, r)))
-        out.update(phi_first_layer=phi_first, chain_first_layer=len_first, chain_forefront=len_front, psi6_head=psi[1:],
-                   angle_times=[float(times_s[0]), *out["times"]])
+        out.update(
+            phi_first_layer=phi_first,
+            chain_first_layer=len_first,
+            chain_forefront=len_front,
+            psi6_head=psi[1:],
+            angle_times=[float(times_s[0]), *out["times"]],
+        )
     return out

@@ -79,8 +79,20 @@ def _analyses(case: Case, readings: Readings) -> list[dict]:
     out = []
     for s, m in zip(case.summaries, case.measured(readings)):
         p = s.params
-        out.append({"setup": case.setup, "plane": s.manifest.setup.plane, "a_p": float(p.a_p), "kernel": case.kernel, "n": int(len(s.radii)),
-                    "t_end": float(m.front.times[-1]), "v_s": float(p.v_s), "readings": asdict(readings), **measures_dict(m), "source": s.key})
+        out.append(
+            {
+                "setup": case.setup,
+                "plane": s.manifest.setup.plane,
+                "a_p": float(p.a_p),
+                "kernel": case.kernel,
+                "n": int(len(s.radii)),
+                "t_end": float(m.front.times[-1]),
+                "v_s": float(p.v_s),
+                "readings": asdict(readings),
+                **measures_dict(m),
+                "source": s.key,
+            }
+        )
     return out
 
 
@@ -143,8 +155,16 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
             runs = [r for r in c.measured(readings) if len(r.early_angle.times) >= 5]
             t = np.concatenate([[0.0], runs[0].early_angle.times]) / runs[0].front.times[-1]
             phi = np.stack([np.concatenate([r.angle.phi_f[:1], r.early_angle.phi_f]) for r in runs])
-            ax.errorbar(t, np.nanmean(phi, axis=0), yerr=np.nanstd(phi, axis=0), ms=3, lw=1, capsize=2,
-                        label=f"$a_p$ = {c.a_p_mm:g} mm ({len(runs)} replicas)", **style)
+            ax.errorbar(
+                t,
+                np.nanmean(phi, axis=0),
+                yerr=np.nanstd(phi, axis=0),
+                ms=3,
+                lw=1,
+                capsize=2,
+                label=f"$a_p$ = {c.a_p_mm:g} mm ({len(runs)} replicas)",
+                **style,
+            )
         ax.axhline(60.0, color="0.5", lw=0.8, ls=":")
         ax.set_xlabel(r"$t/t_\mathrm{end}$")
         ax.set_ylabel(r"$\phi_f$ [°]")
@@ -171,13 +191,16 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
 
 
 BEYOND_CAPTIONS = {
-    **{f"speed_scaled_{setup}": f"v_f/v_s of the {setup}, mean ± std over replicas, against t/t_end and against t v_s/a_p "
-                                f"(t = 0, a one-sided difference from rest, left out)." for setup in facts.SETUPS},
+    **{
+        f"speed_scaled_{setup}": f"v_f/v_s of the {setup}, mean ± std over replicas, against t/t_end and against t v_s/a_p "
+        f"(t = 0, a one-sided difference from rest, left out)."
+        for setup in facts.SETUPS
+    },
     "psi6_heads": "The heads' local hexagonal order ⟨|ψ6|⟩ (the crystallisation of §4.3), mean ± std over replicas, against t/t_end.",
     "early_phi": "φ_f of the triangle from t = 0 to the first sample (0.05 t_end), every frame, mean ± std over the replicas "
-                 "that keep those frames (the confirmation replicas); the dotted line is 60°.",
+    "that keep those frames (the confirmation replicas); the dotted line is 60°.",
     "no_drag_controls": "The set-ups without drag (kernel none): the first replica at the start (grey) and at the end "
-                        "(vermillion), in units of a_p; each particle falls alone.",
+    "(vermillion), in units of a_p; each particle falls alone.",
 }
 """The captions of the report's figures beyond the paper's, by file stem."""
 
@@ -239,10 +262,14 @@ def _claim_rows(sets: dict[str, dict[str, Row]]) -> list[list[str]]:
 
 def _grid_lines(sets: dict[str, dict[str, Row]]) -> list[str]:
     """The appendix: every combination of readings of every row, under each replica set."""
-    lines = ["# Appendix: every combination of the readings", "",
-             "Each claim of `report.md` on each case under every combination of the readings it depends on (the options "
-             "not named are at their defaults; docs/model.md, 'Readings'). Verdicts on the discovery replicas, the confirmation "
-             "replicas and both; ours on both; the verdict at half and one and a half times the rule's tolerance on both.", ""]
+    lines = [
+        "# Appendix: every combination of the readings",
+        "",
+        "Each claim of `report.md` on each case under every combination of the readings it depends on (the options "
+        "not named are at their defaults; docs/model.md, 'Readings'). Verdicts on the discovery replicas, the confirmation "
+        "replicas and both; ours on both; the verdict at half and one and a half times the rule's tolerance on both.",
+        "",
+    ]
     for key, r in sets["pooled"].items():
         lines += [f"## {r.quantity}", "", f"Rule: {r.rule}. Across the combinations: {r.verdict} ({_counts(r)}).", ""]
         by = {name: {json.dumps(p.readings, sort_keys=True): p for p in rows[key].grid} for name, rows in sets.items() if key in rows}
@@ -250,8 +277,15 @@ def _grid_lines(sets: dict[str, dict[str, Row]]) -> list[str]:
         for p in r.grid:
             label = ", ".join(f"{k}={v}" for k, v in p.readings.items()) or "default"
             k = json.dumps(p.readings, sort_keys=True)
-            table.append([label, p.ours, *(by[name][k].verdict if name in by else "—" for name in ("discovery", "confirmation")), p.verdict,
-                          " / ".join(p.by_scale[s] for s in TOLERANCE_SCALES if s != 1.0)])
+            table.append(
+                [
+                    label,
+                    p.ours,
+                    *(by[name][k].verdict if name in by else "—" for name in ("discovery", "confirmation")),
+                    p.verdict,
+                    " / ".join(p.by_scale[s] for s in TOLERANCE_SCALES if s != 1.0),
+                ]
+            )
         lines += [_md_table(["readings", "ours (all replicas)", "discovery", "confirmation", "all", "×0.5 / ×1.5"], table), ""]
     return lines
 
@@ -261,19 +295,37 @@ def _check_rows(found: list[Check]) -> list[list[str]]:
 
 
 def _effect_rows(effects: list[Difference]) -> list[list[str]]:
-    return [[d.case, d.quantity, d.default.text(), d.other.text(), f"{d.difference.text()} ({d.pairs} pairs)",
-             "yes" if d.resolved else "no"] for d in effects]
+    return [
+        [d.case, d.quantity, d.default.text(), d.other.text(), f"{d.difference.text()} ({d.pairs} pairs)", "yes" if d.resolved else "no"]
+        for d in effects
+    ]
 
 
 def _meaning_rows(meanings: list[Meaning]) -> list[list[str]]:
-    return [[f"{m.a_p_mm:g}", f"{m.v_s:.3g}", f"{m.v_f_peak:.3g}", f"{m.re_s:.2g}", f"{m.re_f:.2g}", f"{m.st_f:.2g}", f"{m.mach_f:.2g}",
-             f"{m.tau_p:.3g}", f"{m.t_end * 1e3:g}"] for m in meanings]
+    return [
+        [
+            f"{m.a_p_mm:g}",
+            f"{m.v_s:.3g}",
+            f"{m.v_f_peak:.3g}",
+            f"{m.re_s:.2g}",
+            f"{m.re_f:.2g}",
+            f"{m.st_f:.2g}",
+            f"{m.mach_f:.2g}",
+            f"{m.tau_p:.3g}",
+            f"{m.t_end * 1e3:g}",
+        ]
+        for m in meanings
+    ]
 
 
 READINGS_TEXT = [
     ["aggregation", "parts", "n′_max per connected part of Eq. 6's graph, or over the whole flow"],
     ["min_head", "13", "smallest head: one full counting disk (a 'large dense particle cluster', §1), or none"],
-    ["front_test", "on", "a head is 'at the moving front' (§1): a candidate hidden behind other material over more than half its width is not one; or every candidate is"],
+    [
+        "front_test",
+        "on",
+        "a head is 'at the moving front' (§1): a candidate hidden behind other material over more than half its width is not one; or every candidate is",
+    ],
     ["merge_distance", "8", "groups of head particles of one part closer than the reach of n′ (8 a_p) are one head; or none is joined"],
     ["self_count", "included", "Eq. 6's sums include the particle itself (r_ii = 0 < 4 a_p); or not"],
     ["chain", "outermost", "the frontal-angle chain's next particle: smallest angle, or nearest"],
@@ -302,9 +354,19 @@ def _twins(cases: dict[str, Case], other: Case) -> Case | None:
     return next((c for c in cases.values() if c.paper and (c.setup, c.a_p_mm) == (other.setup, other.a_p_mm)), None)
 
 
-def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike, *, spec=None, notes: str | os.PathLike | None = None,
-                 discovery: int = facts.REPLICAS, readings: Readings = DEFAULT, cache: str | os.PathLike | None = None,
-                 workers: int | None = None, progress: bool = False, title: str = "Reproducing Niiya, Awazu & Nishimori (2020)") -> dict:
+def write_report(
+    summaries: Sequence[RunSummary],
+    report_dir: str | os.PathLike,
+    *,
+    spec=None,
+    notes: str | os.PathLike | None = None,
+    discovery: int = facts.REPLICAS,
+    readings: Readings = DEFAULT,
+    cache: str | os.PathLike | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+    title: str = "Reproducing Niiya, Awazu & Nishimori (2020)",
+) -> dict:
     """Write ``report.md``, ``report.html``, ``report_grid.md``, ``report.json`` and ``report_figures/`` into ``report_dir``.
 
     Parameters
@@ -333,8 +395,9 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
     figdir = out / "report_figures"
     figdir.mkdir(parents=True, exist_ok=True)
     cases = group_cases(summaries)
-    measure_cases(list(cases.values()), {s: grid_of(s, readings) for s in {c.setup for c in cases.values()}}, cache=cache, workers=workers,
-                  progress=progress)
+    measure_cases(
+        list(cases.values()), {s: grid_of(s, readings) for s in {c.setup for c in cases.values()}}, cache=cache, workers=workers, progress=progress
+    )
     log.info("report: testing the paper's claims on %d cases under every combination of readings", len(cases))
     sets: dict[str, dict[str, Row]] = {name: {} for name in SETS}
     for claim in CLAIMS:
@@ -374,37 +437,70 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
         + ("run after the rules were frozen." if sets["confirmation"] else "not run yet."),
         f"Rules and readings: hash {current}; {frozen}; {same}. Base readings: {readings.label}. Computing time: {total_h:.2f} h of "
         "single runs in all.",
-        "Verdicts (each row under every combination of its readings): " + "; ".join(
-            f"{name} " + ", ".join(f"{counts[name][v]} {v}" for v in V.VERDICTS) for name in SETS if sets[name]) + ".",
+        "Verdicts (each row under every combination of its readings): "
+        + "; ".join(f"{name} " + ", ".join(f"{counts[name][v]} {v}" for v in V.VERDICTS) for name in SETS if sets[name])
+        + ".",
         "Regime: the comparison tests the paper's dimensionless model (γ → 0, overdamped Stokes flow). In SI the model's front "
         "speeds for millimetre particles in air are far outside its own assumptions (Re_p, St and Ma in 'What the numbers mean "
         "physically'): the numbers describe the dimensionless problem, not polystyrene beads in air.",
     ]
-    claim_header = ["quantity", "paper", "ours (all replicas, base readings; 95 % interval)", "replicas (discovery + confirmation)",
-                    "discovery", "confirmation", "all", "combinations of readings (all)", "at ×0.5 / ×1.5 the tolerance", "rule"]
+    claim_header = [
+        "quantity",
+        "paper",
+        "ours (all replicas, base readings; 95 % interval)",
+        "replicas (discovery + confirmation)",
+        "discovery",
+        "confirmation",
+        "all",
+        "combinations of readings (all)",
+        "at ×0.5 / ×1.5 the tolerance",
+        "rule",
+    ]
     claims_table = _claim_rows(sets)
-    changed = [[r.quantity, r.verdict, sets["confirmation"][k].verdict, sets["pooled"][k].verdict] for k, r in sets["discovery"].items()
-               if k in sets["confirmation"] and sets["confirmation"][k].verdict != r.verdict]
+    changed = [
+        [r.quantity, r.verdict, sets["confirmation"][k].verdict, sets["pooled"][k].verdict]
+        for k, r in sets["discovery"].items()
+        if k in sets["confirmation"] and sets["confirmation"][k].verdict != r.verdict
+    ]
     unresolved = [[r.quantity, r.verdict, r.ours, str(r.n), str(r.needed) if r.needed else "—"] for r in rows if r.verdict == V.INCONCLUSIVE]
     diffs = [[r.quantity, r.verdict, explained.get(r.key, "not explained yet")] for r in rows if r.verdict != V.AGREE]
     check_header = ["check", "value", "consistent", "why it cannot fail"]
     effect_header = ["case", "quantity", "default (same replicas)", "other", "other − default, same packings", "difference resolved"]
-    meaning_header = ["a_p [mm]", "v_s [m/s]", "peak v_f (circle) [m/s]", "Re_p at v_s", "Re_p at peak v_f", "St at peak v_f", "Ma at peak v_f (air)",
-                      "τ_p = 2ρ_p a_p²/9μ [s]", "t_end [ms]"]
+    meaning_header = [
+        "a_p [mm]",
+        "v_s [m/s]",
+        "peak v_f (circle) [m/s]",
+        "Re_p at v_s",
+        "Re_p at peak v_f",
+        "St at peak v_f",
+        "Ma at peak v_f (air)",
+        "τ_p = 2ρ_p a_p²/9μ [s]",
+        "t_end [ms]",
+    ]
     case_rows = [[c.label, str(c.n), f"{np.mean(walls[c.name]) / 60:.1f} min"] for c in cases.values()]
     effect_rows = [[name, *row[1:]] for name in effects for row in _effect_rows(effects[name])]
     step_rows = [[name, v.claim, v.default, v.other, f"{v.changed} of {v.combinations}"] for name in steps for v in steps[name]]
-    shape_rows = [[name, d.quantity, d.default.text(), d.other.text() + f" ({d.other.n} replica{'s' if d.other.n != 1 else ''})",
-                   f"{d.difference.value:.3g}"]
-                  for name in readings_of_setups for d in readings_of_setups[name]]
-    data = {"readings": asdict(readings), "rules": {"hash": current, "frozen": asdict(FROZEN), "same": current == FROZEN.hash},
-            "discovery_replicas": discovery, "rows": [asdict(r) for r in rows],
-            "sets": {name: [asdict(r) for r in part.values()] for name, part in sets.items()}, "checks": [asdict(c) for c in found],
-            "integrator_effect": [{**asdict(d), "resolved": d.resolved} for ds in effects.values() for d in ds],
-            "step_verdicts": {name: [asdict(v) for v in vs] for name, vs in steps.items()},
-            "setup_readings": [asdict(d) for ds in readings_of_setups.values() for d in ds],
-            "physical_meaning": [asdict(m) for m in meanings], "cases": case_rows, "total_wall_h": total_h, "n_runs": len(summaries),
-            "verdicts": counts}
+    shape_rows = [
+        [name, d.quantity, d.default.text(), d.other.text() + f" ({d.other.n} replica{'s' if d.other.n != 1 else ''})", f"{d.difference.value:.3g}"]
+        for name in readings_of_setups
+        for d in readings_of_setups[name]
+    ]
+    data = {
+        "readings": asdict(readings),
+        "rules": {"hash": current, "frozen": asdict(FROZEN), "same": current == FROZEN.hash},
+        "discovery_replicas": discovery,
+        "rows": [asdict(r) for r in rows],
+        "sets": {name: [asdict(r) for r in part.values()] for name, part in sets.items()},
+        "checks": [asdict(c) for c in found],
+        "integrator_effect": [{**asdict(d), "resolved": d.resolved} for ds in effects.values() for d in ds],
+        "step_verdicts": {name: [asdict(v) for v in vs] for name, vs in steps.items()},
+        "setup_readings": [asdict(d) for ds in readings_of_setups.values() for d in ds],
+        "physical_meaning": [asdict(m) for m in meanings],
+        "cases": case_rows,
+        "total_wall_h": total_h,
+        "n_runs": len(summaries),
+        "verdicts": counts,
+    }
     atomic_write(out / "report.json", (json.dumps(json_ready(data), indent=1) + "\n").encode())
     (out / "report_grid.md").write_text("\n".join(_grid_lines({k: v for k, v in sets.items() if v})))
     res = [r for m in meanings for r in (m.re_s, m.re_f) if math.isfinite(r) and r > 0]
@@ -419,58 +515,124 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
         "the front outruns the speed of sound. So the numbers do not describe polystyrene beads in air; they describe the γ → 0 "
         "limit of soft, heavy spheres in a viscous fluid, in units of a_p and v_s, where every size is the same dimensionless "
         "problem. What carries over is the pattern (a crescent head, a wavy front, a head–tail profile) and how it scales, not the "
-        "speeds. docs/model.md ('Where the dimensionless problem holds') lists particle and fluid pairs for which it would.")
+        "speeds. docs/model.md ('Where the dimensionless problem holds') lists particle and fluid pairs for which it would."
+    )
 
     def rel(p: Path) -> str:
         return os.path.relpath(p, out)
 
     sections = [
-        ("The paper's claims", ["Each row is evaluated under every combination of the readings it depends on: agree or differ only "
-                                "where every combination says so, reading-dependent where they disagree (the appendix, "
-                                "[report_grid.md](report_grid.md), gives every combination). The discovery replicas were seen "
-                                "before the rules were frozen; the confirmation replicas were run after.", "",
-                                _md_table(claim_header, claims_table)], [_html_table(claim_header, claims_table)]),
-        ("What the confirmation changed", [_md_table(["quantity", "discovery", "confirmation", "all"], changed) if changed else
-                                           ("No row's verdict changed." if sets["confirmation"] else "The confirmation replicas have not been run yet.")],
-         [_html_table(["quantity", "discovery", "confirmation", "all"], changed) if changed else "<p>No row's verdict changed.</p>"]),
-        ("Rows the replicas do not resolve", ["Inconclusive on all the replicas; the replicas that would resolve the base readings' "
-                                              "interval if it narrows as 1/√R about the same estimate.", "",
-                                              _md_table(["quantity", "verdict", "ours", "replicas", "replicas needed"], unresolved) if unresolved else "None."],
-         [_html_table(["quantity", "verdict", "ours", "replicas", "replicas needed"], unresolved) if unresolved else "<p>None.</p>"]),
-        ("Where we do not agree, and what we think causes it", [_md_table(["quantity", "verdict", "cause (measured, or a hypothesis)"], diffs)
-                                                                  if diffs else "Nowhere."],
-         [_html_table(["quantity", "verdict", "cause (measured, or a hypothesis)"], diffs) if diffs else "<p>Nowhere.</p>"]),
-        ("The readings of the paper's words", ["Each measurement that depends on a point the paper leaves open is made under every "
-                                               "combination of the readings it depends on (docs/model.md, 'Readings', argues each "
-                                               "default from the paper's words).", "",
-                                               _md_table(["reading", "default", "other", "what it reads"], _readings_rows())],
-         [_html_table(["reading", "default", "other", "what it reads"], _readings_rows())]),
-        ("The set-ups' other readings", ["The rectangle with W its full width and the triangle with D its base (their own packings, "
-                                         "few replicas: numbers, not verdicts).", "",
-                                         _md_table(["case", "quantity", "default reading", "other reading", "difference of means"], shape_rows)
-                                         if shape_rows else "Not run yet."],
-         [_html_table(["case", "quantity", "default reading", "other reading", "difference of means"], shape_rows) if shape_rows else "<p>Not run yet.</p>"]),
-        ("Checks that cannot fail", ["These hold by construction; they show that the runs are consistent, not that they agree "
-                                     "with the paper.", "", _md_table(check_header, _check_rows(found))],
-         [_html_table(check_header, _check_rows(found))]),
-        ("Does the method shape the head?", ["Explicit Euler at its stable step, and the default integrator (damped Runge–Kutta–"
-                                             "Chebyshev) with half its displacement bound, against the default, from the same packings.", "",
-                                             _md_table(effect_header, effect_rows) if effect_rows else "Not run yet.", "",
-                                             "Can the method change a verdict? The claims on the same replicas with each method, under every "
-                                             "combination of their readings:", "",
-                                             _md_table(["case", "claim", "default", "other", "combinations whose verdict changed"], step_rows) if step_rows else "Not run yet."],
-         [_html_table(effect_header, effect_rows) if effect_rows else "<p>Not run yet.</p>",
-          _html_table(["case", "claim", "default", "other", "combinations whose verdict changed"], step_rows) if step_rows else ""]),
-        ("What the numbers mean physically", [_md_table(meaning_header, _meaning_rows(meanings)), "", meaning_text],
-         [_html_table(meaning_header, _meaning_rows(meanings)), f"<p>{html.escape(meaning_text)}</p>"]),
+        (
+            "The paper's claims",
+            [
+                "Each row is evaluated under every combination of the readings it depends on: agree or differ only "
+                "where every combination says so, reading-dependent where they disagree (the appendix, "
+                "[report_grid.md](report_grid.md), gives every combination). The discovery replicas were seen "
+                "before the rules were frozen; the confirmation replicas were run after.",
+                "",
+                _md_table(claim_header, claims_table),
+            ],
+            [_html_table(claim_header, claims_table)],
+        ),
+        (
+            "What the confirmation changed",
+            [
+                _md_table(["quantity", "discovery", "confirmation", "all"], changed)
+                if changed
+                else ("No row's verdict changed." if sets["confirmation"] else "The confirmation replicas have not been run yet.")
+            ],
+            [_html_table(["quantity", "discovery", "confirmation", "all"], changed) if changed else "<p>No row's verdict changed.</p>"],
+        ),
+        (
+            "Rows the replicas do not resolve",
+            [
+                "Inconclusive on all the replicas; the replicas that would resolve the base readings' "
+                "interval if it narrows as 1/√R about the same estimate.",
+                "",
+                _md_table(["quantity", "verdict", "ours", "replicas", "replicas needed"], unresolved) if unresolved else "None.",
+            ],
+            [_html_table(["quantity", "verdict", "ours", "replicas", "replicas needed"], unresolved) if unresolved else "<p>None.</p>"],
+        ),
+        (
+            "Where we do not agree, and what we think causes it",
+            [_md_table(["quantity", "verdict", "cause (measured, or a hypothesis)"], diffs) if diffs else "Nowhere."],
+            [_html_table(["quantity", "verdict", "cause (measured, or a hypothesis)"], diffs) if diffs else "<p>Nowhere.</p>"],
+        ),
+        (
+            "The readings of the paper's words",
+            [
+                "Each measurement that depends on a point the paper leaves open is made under every "
+                "combination of the readings it depends on (docs/model.md, 'Readings', argues each "
+                "default from the paper's words).",
+                "",
+                _md_table(["reading", "default", "other", "what it reads"], _readings_rows()),
+            ],
+            [_html_table(["reading", "default", "other", "what it reads"], _readings_rows())],
+        ),
+        (
+            "The set-ups' other readings",
+            [
+                "The rectangle with W its full width and the triangle with D its base (their own packings, few replicas: numbers, not verdicts).",
+                "",
+                _md_table(["case", "quantity", "default reading", "other reading", "difference of means"], shape_rows)
+                if shape_rows
+                else "Not run yet.",
+            ],
+            [
+                _html_table(["case", "quantity", "default reading", "other reading", "difference of means"], shape_rows)
+                if shape_rows
+                else "<p>Not run yet.</p>"
+            ],
+        ),
+        (
+            "Checks that cannot fail",
+            [
+                "These hold by construction; they show that the runs are consistent, not that they agree with the paper.",
+                "",
+                _md_table(check_header, _check_rows(found)),
+            ],
+            [_html_table(check_header, _check_rows(found))],
+        ),
+        (
+            "Does the method shape the head?",
+            [
+                "Explicit Euler at its stable step, and the default integrator (damped Runge–Kutta–"
+                "Chebyshev) with half its displacement bound, against the default, from the same packings.",
+                "",
+                _md_table(effect_header, effect_rows) if effect_rows else "Not run yet.",
+                "",
+                "Can the method change a verdict? The claims on the same replicas with each method, under every combination of their readings:",
+                "",
+                _md_table(["case", "claim", "default", "other", "combinations whose verdict changed"], step_rows) if step_rows else "Not run yet.",
+            ],
+            [
+                _html_table(effect_header, effect_rows) if effect_rows else "<p>Not run yet.</p>",
+                _html_table(["case", "claim", "default", "other", "combinations whose verdict changed"], step_rows) if step_rows else "",
+            ],
+        ),
+        (
+            "What the numbers mean physically",
+            [_md_table(meaning_header, _meaning_rows(meanings)), "", meaning_text],
+            [_html_table(meaning_header, _meaning_rows(meanings)), f"<p>{html.escape(meaning_text)}</p>"],
+        ),
         ("Beyond the paper", [_md_figure(p, rel(p)) for p in beyond.values()], None),
-        ("Cases", [_md_table(["case", "replicas", "mean wall time per run"], case_rows)],
-         [_html_table(["case", "replicas", "mean wall time per run"], case_rows)]),
+        (
+            "Cases",
+            [_md_table(["case", "replicas", "mean wall time per run"], case_rows)],
+            [_html_table(["case", "replicas", "mean wall time per run"], case_rows)],
+        ),
         ("The paper's figures", [_md_figure(p, rel(p)) for p in paper_figs], None),
-        ("How to reproduce", ["```bash", "powdercloud reproduce                 # the campaign; picks up from docs/campaign",
-                              "powdercloud reproduce --report-only   # this report from the committed summaries alone",
-                              "powdercloud reproduce --report-only --reading min_head=1   # other base readings",
-                              "```"], None),
+        (
+            "How to reproduce",
+            [
+                "```bash",
+                "powdercloud reproduce                 # the campaign; picks up from docs/campaign",
+                "powdercloud reproduce --report-only   # this report from the committed summaries alone",
+                "powdercloud reproduce --report-only --reading min_head=1   # other base readings",
+                "```",
+            ],
+            None,
+        ),
     ]
     md = [f"# {title}", "", *[f"{line}  " for line in header_lines], ""]
     for name, lines, _ in sections:
@@ -481,9 +643,11 @@ def write_report(summaries: Sequence[RunSummary], report_dir: str | os.PathLike,
         data64 = base64.b64encode(p.read_bytes()).decode()
         return f'<figure><img alt="{html.escape(p.stem)}" src="data:image/png;base64,{data64}"><figcaption>{html.escape(_caption(p))}</figcaption></figure>'
 
-    style = ("body{font-family:system-ui,sans-serif;max-width:76rem;margin:2rem auto;padding:0 1rem;line-height:1.45}"
-             "table{border-collapse:collapse;margin:1rem 0;font-size:.85rem}td,th{border:1px solid #ccc;padding:.3rem .5rem;vertical-align:top}"
-             "th{background:#f3f3f3}img{max-width:100%}figure{margin:1rem 0}figcaption{font-size:.8rem;color:#666}")
+    style = (
+        "body{font-family:system-ui,sans-serif;max-width:76rem;margin:2rem auto;padding:0 1rem;line-height:1.45}"
+        "table{border-collapse:collapse;margin:1rem 0;font-size:.85rem}td,th{border:1px solid #ccc;padding:.3rem .5rem;vertical-align:top}"
+        "th{background:#f3f3f3}img{max-width:100%}figure{margin:1rem 0}figcaption{font-size:.8rem;color:#666}"
+    )
     images = {"Beyond the paper": [img(p) for p in beyond.values()], "The paper's figures": [img(p) for p in paper_figs]}
     body = [f"<h1>{html.escape(title)}</h1>", *[f"<p>{html.escape(line)}</p>" for line in header_lines]]
     for name, lines, html_parts in sections:

@@ -46,8 +46,17 @@ from ..simulation import Frame, Trajectory
 from ..state import Configuration
 from .measures import measure_extras
 
-__all__ = ["SNAPSHOT_FRACTIONS", "EARLY_FRACTION", "SUMMARY_FORMAT", "POSITION_QUANTUM", "RunSummary", "kept_frames", "write_summary", "load_summary",
-           "summary_path"]
+__all__ = [
+    "SNAPSHOT_FRACTIONS",
+    "EARLY_FRACTION",
+    "SUMMARY_FORMAT",
+    "POSITION_QUANTUM",
+    "RunSummary",
+    "kept_frames",
+    "write_summary",
+    "load_summary",
+    "summary_path",
+]
 
 SNAPSHOT_FRACTIONS = (0.2, 0.4, 0.49)
 """Fractions of t_end the snapshot and velocity figures draw besides t = 0 and the sample times (Figs. 4,
@@ -151,8 +160,10 @@ class RunSummary:
         """The kept frames as a Trajectory (overlaps NaN), for the analyses and figures."""
         setup = self.manifest.setup
         tu = self.params.time_unit
-        frames = [Frame(int(self.steps[i]), float(self.times_s[i] / tu), self.positions[i], self.velocities[i], float("nan"))
-                  for i in range(len(self.frames))]
+        frames = [
+            Frame(int(self.steps[i]), float(self.times_s[i] / tu), self.positions[i], self.velocities[i], float("nan"))
+            for i in range(len(self.frames))
+        ]
         config = Configuration(self.positions[0], self.radii, setup.plane, setup.name, dict(setup.info))
         return Trajectory(config, self.params, frames, method=self.manifest.method)
 
@@ -199,19 +210,23 @@ def write_summary(run: Run, member: Any = None, *, root: str | os.PathLike) -> s
     times = np.asarray(traj.times)
     samples = [int(k) for k in analysis.get("samples", {}).get("frames", [])]
     keep = kept_frames(times, samples)
-    extras = measure_extras({int(k): traj.frames[k].positions for k in keep}, {int(k): float(times[k]) for k in keep}, samples,
-                            traj.config.radii, traj.config.plane)
+    extras = measure_extras(
+        {int(k): traj.frames[k].positions for k in keep}, {int(k): float(times[k]) for k in keep}, samples, traj.config.radii, traj.config.plane
+    )
     positions = np.stack([traj.frames[k].positions for k in keep])
     high, low, front = _quantised(positions)
     v_s = traj.params.v_s_dimensionless
-    meta = {"format": list(SUMMARY_FORMAT), "key": key, "manifest": run.manifest.to_dict(), "analysis": analysis, "extras": extras,
-            "front_x": front}
+    meta = {"format": list(SUMMARY_FORMAT), "key": key, "manifest": run.manifest.to_dict(), "analysis": analysis, "extras": extras, "front_x": front}
     arrays: dict[str, np.ndarray] = {f"obs/{column}": np.asarray(values) for column, values in run.observables().items()}
     arrays.update(
         meta=np.frombuffer(json.dumps(json_ready(meta), allow_nan=False).encode(), dtype=np.uint8),
         flow_front_x=np.array([float(np.max(f.positions[:, 0])) for f in traj.frames]),
-        frames=keep, times_s=times[keep], steps=np.array([traj.frames[k].step for k in keep], dtype=np.int64),
-        positions_high=high, positions_low=low, radii=np.asarray(traj.config.radii, dtype=np.float32),
+        frames=keep,
+        times_s=times[keep],
+        steps=np.array([traj.frames[k].step for k in keep], dtype=np.int64),
+        positions_high=high,
+        positions_low=low,
+        radii=np.asarray(traj.config.radii, dtype=np.float32),
         velocities=(np.stack([traj.frames[k].velocities for k in keep]) / v_s).astype(np.float16),
     )
     buf = io.BytesIO()
@@ -234,13 +249,27 @@ def load_summary(path: str | os.PathLike) -> RunSummary:
     with np.load(io.BytesIO(raw), allow_pickle=False) as npz:
         meta = json.loads(npz["meta"].tobytes().decode())
         if tuple(meta.get("format", ())) != SUMMARY_FORMAT:
-            raise ValueError(f"{path} is a run summary of format {meta.get('format', 1)}, not {SUMMARY_FORMAT[1]}; "
-                             "summarise the run again (powdercloud reproduce runs what has no summary)")
+            raise ValueError(
+                f"{path} is a run summary of format {meta.get('format', 1)}, not {SUMMARY_FORMAT[1]}; "
+                "summarise the run again (powdercloud reproduce runs what has no summary)"
+            )
         obs = {name.split("/", 1)[1]: npz[name] for name in npz.files if name.startswith("obs/")}
         manifest = Manifest.from_dict(meta["manifest"], f"the manifest in {path}")
         positions = _restored(npz["positions_high"], npz["positions_low"], meta["front_x"])
         v_s = manifest.config.physics.params().v_s_dimensionless
-        return RunSummary(key=meta["key"], manifest=manifest, analysis=meta["analysis"], extras=meta["extras"], observables=obs,
-                          flow_front_x=npz["flow_front_x"], frames=npz["frames"], times_s=npz["times_s"], steps=npz["steps"], positions=positions,
-                          velocities=npz["velocities"].astype(np.float64) * v_s, radii=npz["radii"].astype(np.float64),
-                          path=Path(path), digest=hashlib.sha256(raw).hexdigest())
+        return RunSummary(
+            key=meta["key"],
+            manifest=manifest,
+            analysis=meta["analysis"],
+            extras=meta["extras"],
+            observables=obs,
+            flow_front_x=npz["flow_front_x"],
+            frames=npz["frames"],
+            times_s=npz["times_s"],
+            steps=npz["steps"],
+            positions=positions,
+            velocities=npz["velocities"].astype(np.float64) * v_s,
+            radii=npz["radii"].astype(np.float64),
+            path=Path(path),
+            digest=hashlib.sha256(raw).hexdigest(),
+        )

@@ -23,8 +23,16 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["resting_overlap", "estimated_steps", "check_feasible", "OVERLAP_WARNED", "OVERLAP_REFUSED", "STEPS_WARNED",
-           "STEPS_REFUSED", "RKC_STEPS_PER_TRAVEL"]
+__all__ = [
+    "resting_overlap",
+    "estimated_steps",
+    "check_feasible",
+    "OVERLAP_WARNED",
+    "OVERLAP_REFUSED",
+    "STEPS_WARNED",
+    "STEPS_REFUSED",
+    "RKC_STEPS_PER_TRAVEL",
+]
 
 OVERLAP_WARNED = 0.1
 """Resting overlap [a_p] from which a run is warned of."""
@@ -73,11 +81,14 @@ def check_feasible(resolved: Any) -> list[str]:
     steps = estimated_steps(resolved)
     warnings: list[str] = []
     if overlap >= OVERLAP_WARNED:
-        text = (f"gamma = {p.gamma:.3g}: a particle at rest on the slope overlaps it by {overlap:.3g} a_p under its own "
-                "weight (the paper's runs: about 0.001 a_p)")
+        text = (
+            f"gamma = {p.gamma:.3g}: a particle at rest on the slope overlaps it by {overlap:.3g} a_p under its own "
+            "weight (the paper's runs: about 0.001 a_p)"
+        )
         if overlap >= OVERLAP_REFUSED and not force:
-            raise ConfigError(f"{text}, so the linear springs cannot keep particles apart; raise k_n or lower rho_p, g or a_p, "
-                              "or pass --force to run anyway")
+            raise ConfigError(
+                f"{text}, so the linear springs cannot keep particles apart; raise k_n or lower rho_p, g or a_p, or pass --force to run anyway"
+            )
         warnings.append(f"{text}: the linear springs hardly keep particles apart")
     if steps >= STEPS_WARNED:
         text = f"the run takes about {steps:.3g} steps ({resolved.config.run.integrator})"

@@ -218,12 +218,7 @@ def make_configuration(setup: SetupConfig, params: PhysicalParams) -> Configurat
     if setup.name == "file":
         return setups.from_file(setup.path, setup.plane, a_p=params.a_p if setup.units == "m" else None)
     size = None if setup.size_mm is None else setup.size_mm * 1e-3 / params.a_p
-    kwargs: dict[str, Any] = {
-        "n": setup.n if setup.n is not None else facts.N,
-        "params": params,
-        "seed": setup.seed,
-        "replica": setup.replica,
-    }
+    kwargs: dict[str, Any] = {"n": setup.n if setup.n is not None else facts.N, "params": params, "seed": setup.seed, "replica": setup.replica}
     kwargs[setups.SIZE_ARGUMENT[setup.name]] = size
     if setup.name == "rectangle":
         kwargs["reading"] = setup.reading

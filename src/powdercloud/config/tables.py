@@ -45,8 +45,15 @@ NAMED = tuple(SETUPS)
 """The named set-ups (every set-up but a file)."""
 
 
-def _field(default: Any = None, description: str = "", *, flag: str | None = None, short: str | None = None,
-           applies_to: tuple[str, ...] | None = None, **kw: Any) -> Any:
+def _field(
+    default: Any = None,
+    description: str = "",
+    *,
+    flag: str | None = None,
+    short: str | None = None,
+    applies_to: tuple[str, ...] | None = None,
+    **kw: Any,
+) -> Any:
     """A config field: its command-line option (default ``--<name>``, ``""`` for none), a short form,
     and the set-ups it applies to (set-up fields)."""
     extra = {k: v for k, v in (("flag", flag), ("short", short), ("applies_to", applies_to)) if v is not None}
@@ -74,8 +81,11 @@ class _Table(BaseModel):
 class SetupConfig(_Table):
     """The initial state: one of the paper's set-ups, a 3D cloud, or a file."""
 
-    name: str = _field("circle", "set-up: circle, rectangle, triangle (the paper's), cap, box, prism (3D), sphere (a falling cloud in "
-                     "unbounded fluid), or file", flag="")
+    name: str = _field(
+        "circle",
+        "set-up: circle, rectangle, triangle (the paper's), cap, box, prism (3D), sphere (a falling cloud in unbounded fluid), or file",
+        flag="",
+    )
     n: int | None = _field(None, "Number of particles N, >= 1. Default 2000.", short="-n", applies_to=NAMED, ge=1)
     seed: int = _field(0, "Random seed of the packing, >= 0. Default 0.", applies_to=NAMED, ge=0)
     replica: int = _field(0, "Replica: an independent packing for the same seed, >= 0. Default 0.", applies_to=NAMED, ge=0)
@@ -84,20 +94,26 @@ class SetupConfig(_Table):
         "Set-up size [mm]: circle, cap or sphere radius R, rectangle or box width W, triangle or prism depth D. "
         "Default the paper's for a_p (R 340, W 1700, D 600 mm at 5 mm; sizes in units of a_p as at 5 mm for other "
         "radii), scaled to keep the area fraction when N is not 2000; for the sphere the radius at volume fraction 0.05.",
-        applies_to=NAMED, gt=0,
+        applies_to=NAMED,
+        gt=0,
     )
     reading: Literal["half", "full"] = _field(
-        "half", "Rectangle only: W is the half-width ('half': y in [-W, W], length 20 a_p) or the full width ('full': "
-        "length for area fraction 0.5). Default half.", applies_to=("rectangle",),
+        "half",
+        "Rectangle only: W is the half-width ('half': y in [-W, W], length 20 a_p) or the full width ('full': "
+        "length for area fraction 0.5). Default half.",
+        applies_to=("rectangle",),
     )
     aspect: Literal["front", "base"] = _field(
-        "front", "Triangle only: D is the height of the front face ('front': base 2D) or the base ('base': front face "
-        "2D). Default front.", applies_to=("triangle",),
+        "front",
+        "Triangle only: D is the height of the front face ('front': base 2D) or the base ('base': front face 2D). Default front.",
+        applies_to=("triangle",),
     )
     path: str | None = _field(None, "initial-state file (name = 'file'): columns x y [z] radius", flag="", applies_to=("file",))
     plane: Literal["xy", "xz", "xyz", "free"] = _field(
-        "xy", "Initial-state file only: the file's coordinates, 'xy' (in the slope's plane) or 'xz' (cross-section, "
-        "slope z = 0 a wall), 'xyz' (3D above the slope) or 'free' (3D in unbounded fluid, gravity along -z). Default xy.", applies_to=("file",),
+        "xy",
+        "Initial-state file only: the file's coordinates, 'xy' (in the slope's plane) or 'xz' (cross-section, "
+        "slope z = 0 a wall), 'xyz' (3D above the slope) or 'free' (3D in unbounded fluid, gravity along -z). Default xy.",
+        applies_to=("file",),
     )
     units: Literal["m", "a_p"] = _field("m", "Initial-state file only: its length unit, 'm' or 'a_p'. Default m.", applies_to=("file",))
 
@@ -137,36 +153,46 @@ class PhysicsConfig(_Table):
     def params(self) -> PhysicalParams:
         """The :class:`PhysicalParams` (SI) of this table."""
         return PhysicalParams(
-            a_p=self.a_p_mm * 1e-3, rho_p=self.rho_p, rho_f=self.rho_f, mu=self.mu, k_n=self.k_n, g=self.g,
-            theta_deg=self.theta_deg, polydispersity=self.polydispersity,
+            a_p=self.a_p_mm * 1e-3,
+            rho_p=self.rho_p,
+            rho_f=self.rho_f,
+            mu=self.mu,
+            k_n=self.k_n,
+            g=self.g,
+            theta_deg=self.theta_deg,
+            polydispersity=self.polydispersity,
         )
 
 
 class RunSettings(_Table):
     """Time span, step and numerical method."""
 
-    t_end_ms: float | None = _field(
-        None, "Simulated time [ms], > 0. Default the paper's for a_p: 5, 10, 20 ms for 5, 2.5, 1 mm; else 5 ms.", gt=0
-    )
+    t_end_ms: float | None = _field(None, "Simulated time [ms], > 0. Default the paper's for a_p: 5, 10, 20 ms for 5, 2.5, 1 mm; else 5 ms.", gt=0)
     frame_interval_ms: float | None = _field(None, "Time between saved frames [ms], > 0 and <= t_end. Default t_end / 100.", gt=0)
     trajectory_every: int | None = _field(
-        None, "Keep every k-th frame, and the last, in trajectory.gsd (large runs); observables.csv and the checkpoints "
-        "have every frame. >= 1, default 1.", ge=1,
+        None,
+        "Keep every k-th frame, and the last, in trajectory.gsd (large runs); observables.csv and the checkpoints have every frame. >= 1, default 1.",
+        ge=1,
     )
     dt_s: float | None = _field(
-        None, "Time step [s], > 0. For rkc an upper bound of its adaptive step (default none on the slope; in unbounded "
+        None,
+        "Time step [s], > 0. For rkc an upper bound of its adaptive step (default none on the slope; in unbounded "
         "fluid, set-up sphere, euler's default step). For euler the step, "
         "shortened to divide the frame interval; default half the measured stability limit (9.1e-8 s for circle and "
         "rectangle, 3.6e-8 s for the triangle at a_p = 5 mm; it scales with a_p), and a step above 2 x the default "
-        "(the stability limit) is refused unless --force.", flag="--dt", gt=0,
+        "(the stability limit) is refused unless --force.",
+        flag="--dt",
+        gt=0,
     )
     kernel: str = _field(
-        "paper", f"Hydrodynamic kernel: {', '.join(KERNELS)} (paper: the paper's Eq. 3 tensor; rpy: symmetric "
+        "paper",
+        f"Hydrodynamic kernel: {', '.join(KERNELS)} (paper: the paper's Eq. 3 tensor; rpy: symmetric "
         "Rotne-Prager-Yamakawa; none: no drag coupling, the paper's control; rpy-wall: RPY with the no-slip slope; "
         "rpy-wall-lub: rpy-wall with the exact near-wall self-mobilities, gaps below 0.01 a_p as 0.01 a_p). Default paper.",
     )
     backend: str = _field(
-        DEFAULT_BACKEND, f"Mobility back end: {', '.join(BACKENDS)} (numba: compiled, threaded direct sum; numpy: the "
+        DEFAULT_BACKEND,
+        f"Mobility back end: {', '.join(BACKENDS)} (numba: compiled, threaded direct sum; numpy: the "
         "dense NumPy reference, slow, for checks; fmm: fast multipole method, O(N); jax: JAX, CPU or GPU; auto: numba "
         "below the measured crossover N, fmm above). Default auto.",
     )
@@ -175,20 +201,26 @@ class RunSettings(_Table):
         "float64 throughout; the default is precision=mixed, float32 pair geometry and kernel in float64 sums) or "
         "tolerance=1e-4 (fmm, auto: requested relative precision; default 1e-6) or crossover=150000 (auto: particles "
         "from which the FMM is used; default 400000).",
-        flag="--backend-option", default_factory=dict,
+        flag="--backend-option",
+        default_factory=dict,
     )
     integrator: str = _field(
-        DEFAULT_INTEGRATOR, f"Time integrator: {', '.join(INTEGRATORS)} (rkc: damped Runge-Kutta-Chebyshev, its step "
+        DEFAULT_INTEGRATOR,
+        f"Time integrator: {', '.join(INTEGRATORS)} (rkc: damped Runge-Kutta-Chebyshev, its step "
         "set by the flow; euler: explicit Euler at the stable step). Default rkc.",
     )
     integrator_options: dict[str, float | int] = _field(
         description="An option of the integrator, KEY=VALUE, repeatable, dimensionless; e.g. delta=0.05 (rkc: largest "
         "relative displacement of neighbours per step [a_p], default 0.02).",
-        flag="--integrator-option", default_factory=dict,
+        flag="--integrator-option",
+        default_factory=dict,
     )
-    force: bool = _field(False, "Run anyway where a check refuses what is almost certainly a mistake: --dt above the integrator's "
-                         "stability limit (euler: 2 x the default; may become unstable), contacts that cannot hold the particles "
-                         "apart (a resting overlap of a_p or more), or an estimated 1e9 steps or more.")
+    force: bool = _field(
+        False,
+        "Run anyway where a check refuses what is almost certainly a mistake: --dt above the integrator's "
+        "stability limit (euler: 2 x the default; may become unstable), contacts that cannot hold the particles "
+        "apart (a resting overlap of a_p or more), or an estimated 1e9 steps or more.",
+    )
 
     _known_kernel = field_validator("kernel")(_one_of(KERNELS, "kernel"))
 
@@ -212,8 +244,11 @@ class ForceConfig(_Table):
     """One external force (:mod:`powdercloud.external`), a ``[[forces]]`` table: a function named by
     import path, and its parameters (``[forces.params]``) in the units their names say."""
 
-    function: str = _field(..., "The force: module:function, e.g. powdercloud.external:cylinder (a function of "
-                                "positions [m], radii [m], time [s] and params returning forces [N]).")
+    function: str = _field(
+        ...,
+        "The force: module:function, e.g. powdercloud.external:cylinder (a function of "
+        "positions [m], radii [m], time [s] and params returning forces [N]).",
+    )
     params: dict[str, Any] = _field(description="The force's parameters, e.g. radius_mm = 15.0.", default_factory=dict)
 
     @field_validator("function", mode="before")

@@ -126,8 +126,16 @@ def run_batched(
     return final
 
 
-def _run_group(root: Path, base: Mapping[str, Any], group: Sequence[Member], todo: Collection[str], errors: dict[str, str],
-               checkpoint_every: float, show_progress: bool, console: Any) -> None:
+def _run_group(
+    root: Path,
+    base: Mapping[str, Any],
+    group: Sequence[Member],
+    todo: Collection[str],
+    errors: dict[str, str],
+    checkpoint_every: float,
+    show_progress: bool,
+    console: Any,
+) -> None:
     """Bring the members of ``group`` that are in ``todo`` to their end, in one batch of the group's size."""
     keys = tuple(m.key for m in group)
     slots: list[_Slot | None] = []
@@ -155,8 +163,7 @@ def _open(folder: Path, base: Mapping[str, Any], m: Member, batch: Batch, errors
         the_plan = plan(dict(base), m.overrides)
         lock, book = open_new(the_plan, folder, batch=batch)
         resolved = the_plan.resolved
-        return _Slot(m, folder, lock, resolved, Replica(the_plan.configuration, resolved.params), None,
-                     Recording(book, resolved.params.time_unit))
+        return _Slot(m, folder, lock, resolved, Replica(the_plan.configuration, resolved.params), None, Recording(book, resolved.params.time_unit))
     run = open_run(folder)
     if run.state == "failed":
         errors[m.key] = run.message or "failed"
@@ -185,27 +192,40 @@ def _open(folder: Path, base: Mapping[str, Any], m: Member, batch: Batch, errors
     return _Slot(m, folder, lock, resolved, replica, point.progress, Recording(book, resolved.params.time_unit))
 
 
-def _compute(root: Path, slots: Sequence[_Slot | None], errors: dict[str, str], checkpoint_every: float, show_progress: bool,
-             console: Any) -> None:
+def _compute(root: Path, slots: Sequence[_Slot | None], errors: dict[str, str], checkpoint_every: float, show_progress: bool, console: Any) -> None:
     """Compute a group's batch to its end, writing every running member's frames, checkpoints and status."""
     running = [s for s in slots if s is not None]
     resolved = running[0].resolved  # the same for every member but the seed and replica
     tu = resolved.params.time_unit
     t_end_ms = resolved.config.run.t_end_ms
-    batch = ReplicaBatch([None if s is None else s.replica for s in slots], kernel=resolved.config.run.kernel,
-                         frame_interval=resolved.frame_interval, steps=resolved.steps_per_frame,
-                         tile=resolved.backend_options.get("tile"))
+    batch = ReplicaBatch(
+        [None if s is None else s.replica for s in slots],
+        kernel=resolved.config.run.kernel,
+        frame_interval=resolved.frame_interval,
+        steps=resolved.steps_per_frame,
+        tile=resolved.backend_options.get("tile"),
+    )
     bar = RunProgress(t_end_ms, quiet=not show_progress, console=console)
     step = lambda: max(s.replica.step for s in running)  # noqa: E731
     with contextlib.ExitStack() as logs:
         for s in running:
             logs.enter_context(run_log(s.folder, member=s.member.key))
-        with ending([s.recording for s in running], bar, f"the ensemble in {root}", root,
-                    "run the same ensemble again to continue it"), stop_on_signals() as flag:
+        with (
+            ending([s.recording for s in running], bar, f"the ensemble in {root}", root, "run the same ensemble again to continue it"),
+            stop_on_signals() as flag,
+        ):
             writers = [[] if s is None else [s.recording.open(s.replica, s.resolved, s.resume_at, math.inf)] for s in slots]
             for s in running:
-                log.info("running %s, N = %d, to t = %g ms, batched with %d slot(s) on %s; writing %s", s.member.key,
-                         s.replica.config.n, t_end_ms, len(slots), batch.platform, s.folder, extra={"member": s.member.key})
+                log.info(
+                    "running %s, N = %d, to t = %g ms, batched with %d slot(s) on %s; writing %s",
+                    s.member.key,
+                    s.replica.config.n,
+                    t_end_ms,
+                    len(slots),
+                    batch.platform,
+                    s.folder,
+                    extra={"member": s.member.key},
+                )
             bar.start(min(s.replica.time for s in running) * tu * 1e3, step())
             last = time.monotonic()
 

@@ -91,18 +91,39 @@ def _run_member(folder: Path, m: Member, base: Mapping[str, Any], after: Callabl
             break
         except RunFailed as exc:
             run = open_run(folder)
-            return {"key": m.key, "state": "failed", "message": str(exc), "wall_s": run.status.wall_s,
-                    "sessions": run.status.sessions, "action": "failed", "after": None}
+            return {
+                "key": m.key,
+                "state": "failed",
+                "message": str(exc),
+                "wall_s": run.status.wall_s,
+                "sessions": run.status.sessions,
+                "action": "failed",
+                "after": None,
+            }
         except RunFolderError as exc:  # another process holds the folder (a task rescheduled too early)
             if "in use by another" not in str(exc) or time.monotonic() > deadline:
                 raise
             time.sleep(2.0)
     if run.state == "failed":
-        return {"key": m.key, "state": "failed", "message": run.message, "wall_s": run.status.wall_s,
-                "sessions": run.status.sessions, "action": action, "after": None}
+        return {
+            "key": m.key,
+            "state": "failed",
+            "message": run.message,
+            "wall_s": run.status.wall_s,
+            "sessions": run.status.sessions,
+            "action": action,
+            "after": None,
+        }
     result = after(run, m) if after is not None else None
-    return {"key": m.key, "state": run.state, "message": None, "wall_s": run.status.wall_s,
-            "sessions": run.status.sessions, "action": action, "after": result}
+    return {
+        "key": m.key,
+        "state": run.state,
+        "message": None,
+        "wall_s": run.status.wall_s,
+        "sessions": run.status.sessions,
+        "action": action,
+        "after": result,
+    }
 
 
 def _bring_to_end(folder: Path, m: Member, base: Mapping[str, Any], checkpoint_every: float):
@@ -170,19 +191,8 @@ def local_cluster(workers: int):
 
     # numba's thread count is set by each task (numba.set_num_threads): the workers may import numba
     # before the nanny's environment applies, and numba refuses a NUMBA_NUM_THREADS that then differs
-    pinned = {
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-        "MKL_NUM_THREADS": "1",
-    }
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        env=pinned,
-        silence_logs=logging.ERROR,
-    )
+    pinned = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, env=pinned, silence_logs=logging.ERROR)
 
 
 def run_ensemble(
@@ -264,9 +274,16 @@ def run_ensemble(
         log.info("ensemble %s: %d runs, %d to do, on %d slot(s)", spec.name, total, len(todo), slots)
         futures = {
             client.submit(
-                run_member, str(root), m.to_dict(), spec.base, threads_per_run, after, checkpoint_every,
+                run_member,
+                str(root),
+                m.to_dict(),
+                spec.base,
+                threads_per_run,
+                after,
+                checkpoint_every,
                 key=f"powdercloud-{spec.name}-{m.key}",
-                retries=retries, pure=False,
+                retries=retries,
+                pure=False,
             ): m
             for m in todo
         }
@@ -314,8 +331,9 @@ class _Reporter:
         if show and self.console.is_terminal:
             from rich.progress import BarColumn, Progress, TextColumn
 
-            self.bar = Progress(TextColumn("{task.description}"), BarColumn(bar_width=24), TextColumn("{task.completed}/{task.total}"),
-                                console=self.console)
+            self.bar = Progress(
+                TextColumn("{task.description}"), BarColumn(bar_width=24), TextColumn("{task.completed}/{task.total}"), console=self.console
+            )
             self.bar.start()
             self.task = self.bar.add_task("ensemble", total=total)
 

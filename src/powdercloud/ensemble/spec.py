@@ -180,8 +180,7 @@ class EnsembleSpec:
                     continue
                 if key.count(".") != 1 or key.split(".")[0] not in ("setup", "physics", "run"):
                     raise EnsembleSpecError(
-                        f"sweep {k + 1}: {key!r} is not a config field; use a dotted name such as 'setup.name', "
-                        "'physics.a_p_mm' or 'run.kernel'"
+                        f"sweep {k + 1}: {key!r} is not a config field; use a dotted name such as 'setup.name', 'physics.a_p_mm' or 'run.kernel'"
                     )
                 if key in ("setup.seed", "setup.replica"):
                     raise EnsembleSpecError(f"sweep {k + 1}: {key} is set by the ensemble (master_seed, replicas)")
@@ -190,13 +189,17 @@ class EnsembleSpec:
         if self.executor not in EXECUTORS:
             raise EnsembleSpecError(f"ensemble.executor = {self.executor!r}: choose one of {', '.join(EXECUTORS)}")
         if not (isinstance(self.name, str) and NAME.fullmatch(self.name) and ".." not in self.name):
-            raise EnsembleSpecError(f"ensemble.name = {self.name!r}: must be a name, not a path: letters, digits, '.', '_' and '-', "
-                                    "e.g. 'theta-sweep'; give the folder with --out")
-        count = sum(int(sweep.get("replicas", self.replicas)) * math.prod(len(v) for key, v in sweep.items() if key != "replicas")
-                    for sweep in self.sweeps)
+            raise EnsembleSpecError(
+                f"ensemble.name = {self.name!r}: must be a name, not a path: letters, digits, '.', '_' and '-', "
+                "e.g. 'theta-sweep'; give the folder with --out"
+            )
+        count = sum(
+            int(sweep.get("replicas", self.replicas)) * math.prod(len(v) for key, v in sweep.items() if key != "replicas") for sweep in self.sweeps
+        )
         if count > MAX_MEMBERS:
-            raise EnsembleSpecError(f"the ensemble has {count} runs, more than {MAX_MEMBERS} run folders; split it into smaller "
-                                    "ensembles or lower ensemble.replicas")
+            raise EnsembleSpecError(
+                f"the ensemble has {count} runs, more than {MAX_MEMBERS} run folders; split it into smaller ensembles or lower ensemble.replicas"
+            )
         self.members()  # every member must be a valid run configuration
         if self.executor == "batched":
             self.groups()  # and batch, if it is to
@@ -234,8 +237,11 @@ class EnsembleSpec:
                     f"external forces ({', '.join(f.function for f in config.forces)}); use executor 'dask', or remove "
                     "[[base.forces]]"
                 )
-            for key, value, want in (("integrator", run.integrator, ("euler",)), ("backend", run.backend, ("jax",)),
-                                     ("kernel", run.kernel, BATCHED_KERNELS)):
+            for key, value, want in (
+                ("integrator", run.integrator, ("euler",)),
+                ("backend", run.backend, ("jax",)),
+                ("kernel", run.kernel, BATCHED_KERNELS),
+            ):
                 if value not in want:
                     raise EnsembleSpecError(
                         f"ensemble.executor = 'batched' integrates with explicit Euler in JAX, but case {members[0].case!r} has "

@@ -85,8 +85,10 @@ class EnsembleStatus:
         """One line: counts by state and the ETA."""
         parts = [f"{self.count(s)} {s}" for s in ("finished", "skipped", "running", "interrupted", "pending", "failed") if self.count(s)]
         eta = self.eta_s()
-        return f"{self.name}: {len(self.members)} runs: " + ", ".join(parts) + (
-            f"; about {format_duration(eta)} left" if math.isfinite(eta) and not self.done else ""
+        return (
+            f"{self.name}: {len(self.members)} runs: "
+            + ", ".join(parts)
+            + (f"; about {format_duration(eta)} left" if math.isfinite(eta) and not self.done else "")
         )
 
     def table(self) -> str:
@@ -151,6 +153,8 @@ def ensemble_status(path: str | os.PathLike) -> EnsembleStatus:
     members = [Member.from_dict(m) for m in data["members"]]
     skipped = set(data.get("skipped", ()))
     return EnsembleStatus(
-        root, str(data.get("spec", {}).get("name", root.name)), tuple(_member_status(root, m, m.key in skipped) for m in members),
+        root,
+        str(data.get("spec", {}).get("name", root.name)),
+        tuple(_member_status(root, m, m.key in skipped) for m in members),
         int(data.get("slots", 1)),
     )

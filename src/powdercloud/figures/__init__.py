@@ -17,5 +17,17 @@ from .paper import *  # noqa: F401,F403 - the paper's figures of particles
 from .paper import __all__ as _paper
 from .runs import draw_analysis, report_runs
 
-__all__ = ["save_figure", "figure_formats", "draw_particles", "default_behind", *_paper, *_curves, "render_movie", "make_movie",
-           "fig_falling_cloud", "fig_falling_series", "draw_analysis", "report_runs"]
+__all__ = [
+    "save_figure",
+    "figure_formats",
+    "draw_particles",
+    "default_behind",
+    *_paper,
+    *_curves,
+    "render_movie",
+    "make_movie",
+    "fig_falling_cloud",
+    "fig_falling_series",
+    "draw_analysis",
+    "report_runs",
+]

@@ -15,8 +15,16 @@ from .kit import HEAD_COLOUR, length_scale, near_front, new_figure, particle_col
 __all__ = ["draw_cloud", "fig_cloud_snapshots"]
 
 
-def draw_cloud(ax, positions: ArrayLike, radii: ArrayLike, *, heads: ArrayLike | None = None, a_p: float | None = None,
-               behind: float = 80.0, time: float | None = None) -> None:
+def draw_cloud(
+    ax,
+    positions: ArrayLike,
+    radii: ArrayLike,
+    *,
+    heads: ArrayLike | None = None,
+    a_p: float | None = None,
+    behind: float = 80.0,
+    time: float | None = None,
+) -> None:
     """A 3D scatter of a cloud on a 3D axis: the part within ``behind`` a_p of the front, marker area
     growing with the radius, head particles in blue (none at ``time`` 0, :func:`~.kit.particle_colours`);
     x down the slope, z up from it."""

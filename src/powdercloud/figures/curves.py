@@ -27,13 +27,7 @@ from numpy.typing import ArrayLike
 from ..analysis.stats import gaussian_fit, linear_fit
 from .kit import PALETTE, legend_if_labelled, new_figure, save_figure, series_styles, time_axis
 
-__all__ = [
-    "fig_front_speed",
-    "fig9a_head_size",
-    "fig9b_width_histogram",
-    "fig9c_width_vs_radius",
-    "fig_head_size_vs_speed",
-]
+__all__ = ["fig_front_speed", "fig9a_head_size", "fig9b_width_histogram", "fig9c_width_vs_radius", "fig_head_size_vs_speed"]
 
 
 # ----------------------------------------------------------------------------- front speed (Figs. 5a, 6d, 7d)
@@ -83,10 +77,31 @@ def fig9a_head_size(series: Sequence[dict], path: str | Path | None = None) -> F
     ax = fig.add_subplot()
     for s, t, style in zip(series, time_axis(ax, series), series_styles(series)):
         colour, marker = style["color"], style["marker"]  # w_h filled and solid, l_h open and dashed
-        ax.errorbar(t, s["w_mean"], yerr=s["w_std"], marker=marker, ls="-", ms=3.5, lw=1, capsize=2, color=colour,
-                    label=f"$\\tilde w_h$, {s.get('label', '')}")
-        ax.errorbar(t, s["l_mean"], yerr=s["l_std"], marker=marker, ls="--", ms=3.5, lw=1, capsize=2, color=colour, mfc="white",
-                    label=f"$\\tilde l_h$, {s.get('label', '')}")
+        ax.errorbar(
+            t,
+            s["w_mean"],
+            yerr=s["w_std"],
+            marker=marker,
+            ls="-",
+            ms=3.5,
+            lw=1,
+            capsize=2,
+            color=colour,
+            label=f"$\\tilde w_h$, {s.get('label', '')}",
+        )
+        ax.errorbar(
+            t,
+            s["l_mean"],
+            yerr=s["l_std"],
+            marker=marker,
+            ls="--",
+            ms=3.5,
+            lw=1,
+            capsize=2,
+            color=colour,
+            mfc="white",
+            label=f"$\\tilde l_h$, {s.get('label', '')}",
+        )
     ax.set_ylabel(r"$\tilde w_h = w_h/a_\mathrm{p}$, $\tilde l_h = l_h/a_\mathrm{p}$")
     ax.legend(frameon=False, fontsize=7, ncol=2)
     ax.set_title("Head width and layer thickness (circle)", fontsize=10)
@@ -128,8 +143,13 @@ def fig9b_width_histogram(
         g = gaussian_fit(widths[key])
         if g["n"] > 1 and g["std"] > 0:
             xs = np.linspace(0, float(np.max(bins)), 300)
-            ax.plot(xs, np.exp(-0.5 * ((xs - g["mean"]) / g["std"]) ** 2) / (g["std"] * math.sqrt(2 * math.pi)),
-                    "k--", lw=1.2, label=f"Gaussian fit ({key}):\n{g['mean']:.1f} ± {g['std']:.1f}")
+            ax.plot(
+                xs,
+                np.exp(-0.5 * ((xs - g["mean"]) / g["std"]) ** 2) / (g["std"] * math.sqrt(2 * math.pi)),
+                "k--",
+                lw=1.2,
+                label=f"Gaussian fit ({key}):\n{g['mean']:.1f} ± {g['std']:.1f}",
+            )
     ax.set_xlabel(r"$\tilde w_h = w_h/a_\mathrm{p}$")
     ax.set_ylabel("probability density")
     ax.legend(frameon=False, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -138,8 +158,10 @@ def fig9b_width_histogram(
     return fig
 
 
-NO_EXPERIMENTS = ("The paper compares with the experiments of Nohguchi et al. (2009, their Table 1);\n"
-                  "its text gives no numbers for them and we have none: not drawn.")
+NO_EXPERIMENTS = (
+    "The paper compares with the experiments of Nohguchi et al. (2009, their Table 1);\n"
+    "its text gives no numbers for them and we have none: not drawn."
+)
 """What Fig. 9c says where the experiments' widths are not given."""
 
 
@@ -161,8 +183,9 @@ def fig9c_width_vs_radius(
     """
     sets = [{"label": "this model", "x": a_p_mm, "y": w_mean_mm, "e": w_std_mm}]
     if experiments is not None:
-        sets.append({"label": experiments.get("label", "experiments"), "x": experiments["a_p_mm"], "y": experiments["w_mm"],
-                     "e": experiments.get("w_std_mm")})
+        sets.append(
+            {"label": experiments.get("label", "experiments"), "x": experiments["a_p_mm"], "y": experiments["w_mm"], "e": experiments.get("w_std_mm")}
+        )
     fig = new_figure(4.8, 4.2)
     ax = fig.add_subplot()
     top = max(float(np.nanmax(np.asarray(d["x"], float))) if len(d["x"]) else 1.0 for d in sets)

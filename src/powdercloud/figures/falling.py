@@ -15,8 +15,13 @@ from .kit import PALETTE, PLAIN_COLOUR, legend_if_labelled, new_figure, save_fig
 
 __all__ = ["fig_falling_cloud", "fig_falling_series"]
 
-_PANELS = (("speed", "fall speed [U_s]"), ("leaked", "leaked share"), ("aspect", "aspect ratio (horizontal / vertical)"),
-           ("axis_fraction", "axis fraction (1 ball, 0 torus)"), ("clouds", "clouds (major clusters)"))
+_PANELS = (
+    ("speed", "fall speed [U_s]"),
+    ("leaked", "leaked share"),
+    ("aspect", "aspect ratio (horizontal / vertical)"),
+    ("axis_fraction", "axis fraction (1 ball, 0 torus)"),
+    ("clouds", "clouds (major clusters)"),
+)
 
 
 VIEW = 3.0
@@ -40,8 +45,9 @@ def _view(ax, positions: np.ndarray, radius0: float, axes: tuple[int, int]) -> N
     ax.tick_params(labelsize=7)
 
 
-def fig_falling_cloud(snapshots: Sequence[Mapping[str, Any]], series: Mapping[str, ArrayLike], radius0: float, *,
-                      title: str = "", path: str | Path | None = None):
+def fig_falling_cloud(
+    snapshots: Sequence[Mapping[str, Any]], series: Mapping[str, ArrayLike], radius0: float, *, title: str = "", path: str | Path | None = None
+):
     """Snapshots of one falling cloud from the side and from above, and its measurements against the fall.
 
     Parameters

@@ -239,13 +239,7 @@ def default_behind(initial_positions: ArrayLike) -> float:
 
 
 def view_box(
-    positions: NDArray,
-    radii: NDArray,
-    plane: str,
-    pad: float = 2.0,
-    *,
-    size: Sequence[float] | None = None,
-    min_aspect: float = 0.0,
+    positions: NDArray, radii: NDArray, plane: str, pad: float = 2.0, *, size: Sequence[float] | None = None, min_aspect: float = 0.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The page box around particles given in plane coordinates, grown to a size or an aspect.
 

@@ -12,17 +12,7 @@ from numpy.typing import ArrayLike
 from ..analysis import heads
 from ..analysis.runs import load_trajectory
 from ..progress import track
-from .kit import (
-    default_behind,
-    display_coordinates,
-    draw_particles,
-    draw_slope,
-    label_axes,
-    length_scale,
-    new_figure,
-    particle_colours,
-    time_label,
-)
+from .kit import default_behind, display_coordinates, draw_particles, draw_slope, label_axes, length_scale, new_figure, particle_colours, time_label
 
 __all__ = ["render_movie", "render_cloud_movie", "encode_movie", "make_movie"]
 
@@ -112,8 +102,7 @@ def encode_movie(images: list[np.ndarray], path: str | Path, fps: int) -> Path:
 
         h, w = images[0].shape[:2]
         h2, w2 = h - h % 2, w - w % 2  # yuv420p needs even sizes
-        writer = imageio_ffmpeg.write_frames(str(path), (w2, h2), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-                                             macro_block_size=1, quality=7)
+        writer = imageio_ffmpeg.write_frames(str(path), (w2, h2), fps=fps, codec="libx264", pix_fmt_out="yuv420p", macro_block_size=1, quality=7)
         writer.send(None)
         for im in images:
             writer.send(np.ascontiguousarray(im[:h2, :w2]))
@@ -121,9 +110,19 @@ def encode_movie(images: list[np.ndarray], path: str | Path, fps: int) -> Path:
     return path
 
 
-def render_cloud_movie(times: ArrayLike, positions: ArrayLike, radii: ArrayLike, path: str | Path, *, a_p: float | None = None,
-                       heads: Iterable[ArrayLike] | None = None, fps: int = 10, dpi: int = 100,
-                       size: tuple[float, float] = (7.0, 4.8), progress: bool = False) -> Path:
+def render_cloud_movie(
+    times: ArrayLike,
+    positions: ArrayLike,
+    radii: ArrayLike,
+    path: str | Path,
+    *,
+    a_p: float | None = None,
+    heads: Iterable[ArrayLike] | None = None,
+    fps: int = 10,
+    dpi: int = 100,
+    size: tuple[float, float] = (7.0, 4.8),
+    progress: bool = False,
+) -> Path:
     """Animate a 3D cloud (frames (F, N, 3) [a_p] at ``times`` [s]) as 3D scatter plots that follow the
     front; ``progress`` shows the frames drawn."""
     from .clouds import draw_cloud
@@ -146,8 +145,7 @@ def render_cloud_movie(times: ArrayLike, positions: ArrayLike, radii: ArrayLike,
     return encode_movie(images, path, fps)
 
 
-def make_movie(run_dir, path: str | os.PathLike, *, fps: int = 10, max_frames: int = 200, color_heads: bool = True,
-               progress: bool = False) -> Path:
+def make_movie(run_dir, path: str | os.PathLike, *, fps: int = 10, max_frames: int = 200, color_heads: bool = True, progress: bool = False) -> Path:
     """Animate one run (a folder, or a Trajectory) into ``path`` (.mp4 or .gif); heads coloured in the
     plane of the slope and in 3D (3D scatter plots for the clouds of plane "xyz", and without heads for
     the falling cloud, plane "free"); ``progress`` shows
@@ -161,10 +159,18 @@ def make_movie(run_dir, path: str | os.PathLike, *, fps: int = 10, max_frames: i
     if traj.config.plane in ("xyz", "free"):
         if color_heads and traj.config.plane == "xyz":
             masks = [_head_mask(p, traj.config.radii) for p in track(pos, "finding heads", enabled=progress)]
-        return render_cloud_movie(times, pos, traj.config.radii, path, heads=masks, fps=fps, a_p=float(traj.params.a_p),
-                                  progress=progress)
+        return render_cloud_movie(times, pos, traj.config.radii, path, heads=masks, fps=fps, a_p=float(traj.params.a_p), progress=progress)
     if color_heads and traj.config.plane == "xy":
         masks = [heads.find_heads(p).in_head for p in track(pos, "finding heads", enabled=progress)]
-    return render_movie(np.asarray(traj.times)[take], pos, traj.config.radii, path, plane=traj.config.plane,
-                        heads=masks, fps=fps, behind=default_behind(traj.frames[0].positions), a_p=float(traj.params.a_p),
-                        progress=progress)
+    return render_movie(
+        np.asarray(traj.times)[take],
+        pos,
+        traj.config.radii,
+        path,
+        plane=traj.config.plane,
+        heads=masks,
+        fps=fps,
+        behind=default_behind(traj.frames[0].positions),
+        a_p=float(traj.params.a_p),
+        progress=progress,
+    )

@@ -113,15 +113,13 @@ def fig2_induced_field(
     unit_u = u / np.linalg.norm(u, axis=1)[:, None]
     fig = new_figure(5.2, 4.4)
     ax = fig.add_subplot()
-    q = ax.quiver(
-        probes[:, 0], probes[:, 1], unit_u[:, 0], unit_u[:, 1], np.log10(mag),
-        cmap="viridis", pivot="mid", scale=grid * 1.2, width=0.004,
-    )
+    q = ax.quiver(probes[:, 0], probes[:, 1], unit_u[:, 0], unit_u[:, 1], np.log10(mag), cmap="viridis", pivot="mid", scale=grid * 1.2, width=0.004)
     cb = fig.colorbar(q, ax=ax)
     cb.set_label(r"$\log_{10}\,(|\mathbf{u}|\,8\pi\mu a_\mathrm{p}/|\mathbf{F}_j|)$")
     draw_particles(ax, [[0.0, 0.0]], [radius], "#f0a030", linewidth=0.8, zorder=3)
-    ax.annotate("", xy=(f[0] / fmag * 2.5 * radius, f[1] / fmag * 2.5 * radius), xytext=(0, 0),
-                arrowprops=dict(arrowstyle="-|>", color="k", lw=1.5), zorder=4)
+    ax.annotate(
+        "", xy=(f[0] / fmag * 2.5 * radius, f[1] / fmag * 2.5 * radius), xytext=(0, 0), arrowprops=dict(arrowstyle="-|>", color="k", lw=1.5), zorder=4
+    )
     ax.set_xlim(-extent - 0.5, extent + 0.5)
     ax.set_ylim(-extent - 0.5, extent + 0.5)
     ax.set_aspect("equal")
@@ -205,7 +203,7 @@ def fig_snapshots(
         shown.append((keep, view_box(pos[keep], r[keep], plane)))
     sizes = np.array([hi - lo for _, (lo, hi) in shown])
     width = sizes[:, 0].max()
-    row_heights = [max(sizes[i * cols:(i + 1) * cols, 1].max(), MIN_ASPECT * width) for i in range(rows)]
+    row_heights = [max(sizes[i * cols : (i + 1) * cols, 1].max(), MIN_ASPECT * width) for i in range(rows)]
     panel_w = 4.2 if cols > 1 else 9.0
     heights = [h / width * panel_w + 0.9 for h in row_heights]
     fig = new_figure(panel_w * cols, sum(heights) + (0.4 if suptitle else 0.0))
@@ -239,14 +237,28 @@ def fig_snapshots(
 
 def fig4_circle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
     """Fig. 4: single-head formation from the circle (snapshots, head particles blue)."""
-    return fig_snapshots(snapshots, path, plane="xy", a_p=a_p, behind=behind, columns=min(4, len(snapshots)),
-                         suptitle="Circle: formation of a single head (blue: head particles by $n'$)")
+    return fig_snapshots(
+        snapshots,
+        path,
+        plane="xy",
+        a_p=a_p,
+        behind=behind,
+        columns=min(4, len(snapshots)),
+        suptitle="Circle: formation of a single head (blue: head particles by $n'$)",
+    )
 
 
 def fig6_rectangle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
     """Fig. 6a–c: the rectangle's front going wavy into a multi-head structure (heads blue)."""
-    return fig_snapshots(snapshots, path, plane="xy", a_p=a_p, behind=behind, columns=len(snapshots),
-                         suptitle="Rectangle: flow instability and multi-head structure (blue: head particles)")
+    return fig_snapshots(
+        snapshots,
+        path,
+        plane="xy",
+        a_p=a_p,
+        behind=behind,
+        columns=len(snapshots),
+        suptitle="Rectangle: flow instability and multi-head structure (blue: head particles)",
+    )
 
 
 FRONT_GREYS = LinearSegmentedColormap.from_list("front_greys", [(0.75, 0.75, 0.75), (0.25, 0.25, 0.25)])
@@ -272,13 +284,7 @@ def shade_by_front(velocities: ArrayLike, v_f: float) -> list:
     return [(1.0, 1.0, 1.0) if q < 1.0 else tuple(g) for q, g in zip(ratio, greys)]
 
 
-def fig7_triangle(
-    snapshots: Sequence[dict],
-    path: str | Path | None = None,
-    *,
-    a_p: float | None = None,
-    behind: float | None = None,
-) -> Figure:
+def fig7_triangle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
     """Fig. 7a–c: head–tail structure from the triangle in the x–z plane.
 
     A snapshot with ``velocities`` and ``v_f`` (same units) is shaded as Fig. 7b, with its grey scale
@@ -294,9 +300,16 @@ def fig7_triangle(
         else:
             s["colors"] = [UNSHADED_COLOUR] * len(s["radii"])
         snaps.append(s)
-    return fig_snapshots(snaps, path, plane="xz", a_p=a_p, behind=behind, columns=1,
-                         suptitle="Triangle: head–tail structure\nshaded by $v_x$: white slower than the front "
-                                  "($v_x < v_\\mathrm{f}$), grey faster (darker = faster); sand: not shaded")
+    return fig_snapshots(
+        snaps,
+        path,
+        plane="xz",
+        a_p=a_p,
+        behind=behind,
+        columns=1,
+        suptitle="Triangle: head–tail structure\nshaded by $v_x$: white slower than the front "
+        "($v_x < v_\\mathrm{f}$), grey faster (darker = faster); sand: not shaded",
+    )
 
 
 # ----------------------------------------------------------------------------- Fig. 5b
@@ -333,8 +346,7 @@ def fig5b_velocity_vectors(
     dv = display_coordinates(rel[keep], "xy")
     draw_particles(ax, dp, r[keep], list(np.where(hm[keep], "#aac4ee", "#e4e4e4")), scale=scale, linewidth=0.15)
     sp = np.linalg.norm(rel[keep], axis=1) / (v_s if v_s else 1.0)
-    q = ax.quiver(dp[:, 0] * scale, dp[:, 1] * scale, dv[:, 0], dv[:, 1], sp,
-                  cmap="plasma", pivot="tail", angles="xy", width=0.0025, zorder=3)
+    q = ax.quiver(dp[:, 0] * scale, dp[:, 1] * scale, dv[:, 0], dv[:, 1], sp, cmap="plasma", pivot="tail", angles="xy", width=0.0025, zorder=3)
     cb = fig.colorbar(q, ax=ax)
     cb.set_label(r"$|\mathbf{v} - v_\mathrm{f}\mathbf{e}_x|/v_\mathrm{s}$" if v_s else r"$|\mathbf{v} - v_\mathrm{f}\mathbf{e}_x|$")
     fit_view(ax, pos[keep], r[keep], scale, "xy")
@@ -393,8 +405,7 @@ def fig8_heads(
                 if "w_h" in t:
                     ax.text(0.5 * (tl[0] + tr_[0]), ahead, f"$w_h$ = {t['w_h']:.1f} $a_p$", fontsize=8, ha="center", va="top", bbox=box)
                 if "l_h" in t:
-                    ax.text(ti[0] + 2 * scale, 0.5 * (to[1] + ti[1]), f"$l_h$ = {t['l_h']:.1f} $a_p$", fontsize=8, ha="left", va="center",
-                            bbox=box)
+                    ax.text(ti[0] + 2 * scale, 0.5 * (to[1] + ti[1]), f"$l_h$ = {t['l_h']:.1f} $a_p$", fontsize=8, ha="left", va="center", bbox=box)
         fit_view(ax, pos[keep], r[keep], scale, "xy", pad=6.0)
         label_axes(ax, "xy", unit)
         ax.set_title(titles[k], fontsize=10)
@@ -448,7 +459,7 @@ def fig10_frontal_angle(
         ax = fig.add_subplot(sub)
         sel = (pos[:, 0] > tip[0] - half - 2) & (pos[:, 0] < tip[0] + half + 2)
         if k == 1:
-            sel &= (pos[:, 1] < tip[1] + 2 * half)
+            sel &= pos[:, 1] < tip[1] + 2 * half
         draw_particles(ax, pos[sel], r[sel], list(col[sel]), scale=scale, linewidth=0.3)
         ax.axhline(0, color="k", lw=0.8)
         if np.all(np.isfinite(construction.direction)):

@@ -48,42 +48,37 @@ HEAD_EXAMPLE_FRACTION = 0.49  # Fig. 8
 ANGLE_EXAMPLE_FRACTION = 0.4  # Fig. 10a, as Fig. 7b
 
 
-_SCALED = ("against t v_s/a_p, on which every radius is one dimensionless problem (the paper's time in ms on top where "
-           "one radius is drawn)")
+_SCALED = "against t v_s/a_p, on which every radius is one dimensionless problem (the paper's time in ms on top where one radius is drawn)"
 _NO_T0 = "t = 0 is not drawn: there the speed is a one-sided difference from rest"
 CAPTIONS = {
     "fig02_induced_field": "Fig. 2: the velocity that the force on one particle (black arrow) induces around it, paper kernel "
-                           "(Eq. 3); arrows give its direction, colours log10 of its magnitude.",
+    "(Eq. 3); arrows give its direction, colours log10 of its magnitude.",
     "fig03_setups": "Fig. 3: the initial set-ups of one replica (a_p = 5 mm where run): (a) circle and (b) rectangle in the "
-                    "plane of the slope, (c) triangle in the vertical section.",
+    "plane of the slope, (c) triangle in the vertical section.",
     "fig04_circle": "Fig. 4: the circle at t/t_end = 0, 0.2, 0.49, 1 (the paper's 0, 1, 2.45, 5 ms at a_p = 5 mm), every panel "
-                    "on one length scale, so that the head's shrinkage shows. Blue: head particles by n′; none at t = 0, "
-                    "where the packing is the initial condition.",
+    "on one length scale, so that the head's shrinkage shows. Blue: head particles by n′; none at t = 0, "
+    "where the packing is the initial condition.",
     "fig05a_front_speed_circle": f"Fig. 5a: v_f/v_s of the circle, mean ± std over replicas, {_SCALED}; {_NO_T0}.",
     "fig05b_velocity_vectors": "Fig. 5b: velocities relative to the front, (v_x − v_f, v_y), at 0.49 t_end; pale blue: head particles.",
-    "fig06abc_rectangle": "Fig. 6a–c: the rectangle at t/t_end = 0, 0.2, 1 on one length scale. Blue: head particles by n′; "
-                          "none at t = 0.",
+    "fig06abc_rectangle": "Fig. 6a–c: the rectangle at t/t_end = 0, 0.2, 1 on one length scale. Blue: head particles by n′; none at t = 0.",
     "fig06d_front_speed_rectangle": f"Fig. 6d: v_f/v_s of the rectangle, mean ± std over replicas, {_SCALED}; {_NO_T0}.",
     "fig07abc_triangle": "Fig. 7a–c: the triangle in the vertical section at t/t_end = 0, 0.4, 1 on one length scale. (b) is "
-                         "shaded as the paper's: white v_x < v_f, grey v_x ≥ v_f, darker faster (its scale in the panel; v_f "
-                         "of the first layer's forefront). (a) and (c) are not shaded (sand).",
+    "shaded as the paper's: white v_x < v_f, grey v_x ≥ v_f, darker faster (its scale in the panel; v_f "
+    "of the first layer's forefront). (a) and (c) are not shaded (sand).",
     "fig07d_front_speed_triangle": f"Fig. 7d: v_f/v_s of the triangle (the first layer's forefront), mean ± std over "
-                                   f"replicas, {_SCALED}; {_NO_T0}, while the first layer's forefront passes from one "
-                                   "particle to another.",
-    "fig08_heads": "Fig. 8: heads by (a) n and (b) n′ at 0.49 t_end; (c) the four target particles (green) of each head, "
-                   "with its w_h and l_h.",
-    "fig09a_head_size": f"Fig. 9a: w_h/a_p and l_h/a_p of the circle's largest head, mean ± std over replicas at the 20 "
-                        f"sample times, {_SCALED}.",
+    f"replicas, {_SCALED}; {_NO_T0}, while the first layer's forefront passes from one "
+    "particle to another.",
+    "fig08_heads": "Fig. 8: heads by (a) n and (b) n′ at 0.49 t_end; (c) the four target particles (green) of each head, with its w_h and l_h.",
+    "fig09a_head_size": f"Fig. 9a: w_h/a_p and l_h/a_p of the circle's largest head, mean ± std over replicas at the 20 sample times, {_SCALED}.",
     "fig09b_width_histogram": "Fig. 9b: the rectangle's head widths at t_end, pooled over replicas, per radius; dashed: the "
-                              "Gaussian fitted to a_p = 5 mm.",
+    "Gaussian fitted to a_p = 5 mm.",
     "fig09c_width_vs_radius": "Fig. 9c: w_h against a_p (the rectangle's, mean ± std of Fig. 9b) with a linear fit. The paper "
-                              "sets its widths beside the experiments of Nohguchi et al. (2009); its text gives no numbers "
-                              "for them and we have no data, so the experimental points and their fit are not drawn.",
+    "sets its widths beside the experiments of Nohguchi et al. (2009); its text gives no numbers "
+    "for them and we have no data, so the experimental points and their fit are not drawn.",
     "fig10_frontal_angle": f"Fig. 10: (a) the frontal-angle chain at 0.4 t_end (green: the forefront particle, vermillion: "
-                           f"the chain, blue: left out; dashed: the least-squares line), (b) the search half-disk of "
-                           f"3 a_p, (c) φ_f, mean ± std over replicas, {_SCALED}; dotted: the paper's 90° and 60°.",
-    "head_size_vs_speed": "§3.1–3.2: v_f/v_s against the number of head particles at every sample of every replica; "
-                          "colour: a_p, marker: set-up.",
+    f"the chain, blue: left out; dashed: the least-squares line), (b) the search half-disk of "
+    f"3 a_p, (c) φ_f, mean ± std over replicas, {_SCALED}; dotted: the paper's 90° and 60°.",
+    "head_size_vs_speed": "§3.1–3.2: v_f/v_s against the number of head particles at every sample of every replica; colour: a_p, marker: set-up.",
 }
 """The caption of each figure of :func:`draw_analysis`, by file stem."""
 
@@ -152,8 +147,15 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
         key = _representative(keys, name)
         if key is not None:
             tr = examples[key]
-            setups.append({"positions": tr.frames[0].positions, "radii": tr.config.radii, "plane": tr.config.plane,
-                           "title": f"{name} ({_label(tr.params.a_p, tr.kernel)})", "a_p": tr.params.a_p})
+            setups.append(
+                {
+                    "positions": tr.frames[0].positions,
+                    "radii": tr.config.radii,
+                    "plane": tr.config.plane,
+                    "title": f"{name} ({_label(tr.params.a_p, tr.kernel)})",
+                    "a_p": tr.params.a_p,
+                }
+            )
     if setups:
         save(fig3_setups, "fig03_setups", setups)
     # front-speed bands per set-up
@@ -163,8 +165,17 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
             by_setup.setdefault(g["setup"], []).append(g)
     names = {"circle": "fig05a_front_speed_circle", "rectangle": "fig06d_front_speed_rectangle", "triangle": "fig07d_front_speed_triangle"}
     for setup, gs in by_setup.items():
-        curves = [{"times": g["v_f_over_v_s"]["times"], "mean": g["v_f_over_v_s"]["mean"], "std": g["v_f_over_v_s"]["std"],
-                   "label": _label(g["a_p"], g["kernel"]), "a_p": g["a_p"], "v_s": g["v_s"]} for g in gs]
+        curves = [
+            {
+                "times": g["v_f_over_v_s"]["times"],
+                "mean": g["v_f_over_v_s"]["mean"],
+                "std": g["v_f_over_v_s"]["std"],
+                "label": _label(g["a_p"], g["kernel"]),
+                "a_p": g["a_p"],
+                "v_s": g["v_s"],
+            }
+            for g in gs
+        ]
         save(fig_front_speed, names.get(setup, f"front_speed_{setup}"), curves, title=f"Front speed ({setup})")
     # snapshots
     for setup in facts.SETUPS:
@@ -190,8 +201,19 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
             p = tr.frames[k].positions
             vf = _v_f_at(res, times[k]) * tr.params.v_s_dimensionless
             det = heads.find_heads(p)
-            save(fig5b_velocity_vectors, "fig05b_velocity_vectors", p, radii, tr.frames[k].velocities, vf,
-                 head=det.in_head, v_s=tr.params.v_s_dimensionless, behind=0.6 * behind, time=times[k], a_p=a_p)
+            save(
+                fig5b_velocity_vectors,
+                "fig05b_velocity_vectors",
+                p,
+                radii,
+                tr.frames[k].velocities,
+                vf,
+                head=det.in_head,
+                v_s=tr.params.v_s_dimensionless,
+                behind=0.6 * behind,
+                time=times[k],
+                a_p=a_p,
+            )
             k = int(replicas.nearest_frames(times, [HEAD_EXAMPLE_FRACTION * t_end])[0])
             p = tr.frames[k].positions
             dn = heads.find_heads(p, index="n")
@@ -205,8 +227,18 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
             k = int(replicas.nearest_frames(times, [ANGLE_EXAMPLE_FRACTION * t_end])[0])
             p = tr.frames[k].positions
             fa = angle_mod.frontal_angle(p)
-            series = [{"times": g["phi_f"]["times"], "mean": g["phi_f"]["mean"], "std": g["phi_f"]["std"], "label": _label(g["a_p"], g["kernel"]),
-                       "a_p": g["a_p"], "v_s": g["v_s"]} for g in by_setup.get("triangle", []) if "phi_f" in g]
+            series = [
+                {
+                    "times": g["phi_f"]["times"],
+                    "mean": g["phi_f"]["mean"],
+                    "std": g["phi_f"]["std"],
+                    "label": _label(g["a_p"], g["kernel"]),
+                    "a_p": g["a_p"],
+                    "v_s": g["v_s"],
+                }
+                for g in by_setup.get("triangle", [])
+                if "phi_f" in g
+            ]
             save(fig10_frontal_angle, "fig10_frontal_angle", p, radii, fa, series, time=times[k], a_p=a_p)
     # set-ups of one's own (a file, a Configuration built in Python): their snapshots at t = 0, t_end / 2, t_end
     for setup in dict.fromkeys(k[1] for k in keys if k[1] not in facts.SETUPS):
@@ -214,9 +246,16 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
         tr = examples[key]
         if tr.config.plane in ("xy", "xz"):
             heads_note = " (blue: head particles)" if tr.config.plane == "xy" else ""
-            save(fig_snapshots, f"snapshots_{setup}", _snapshots(tr, OWN_SNAPSHOT_FRACTIONS), plane=tr.config.plane,
-                 a_p=float(tr.params.a_p), behind=default_behind(tr.frames[0].positions), columns=len(OWN_SNAPSHOT_FRACTIONS),
-                 suptitle=f"{'initial state from a file' if setup == 'file' else setup}{heads_note}")
+            save(
+                fig_snapshots,
+                f"snapshots_{setup}",
+                _snapshots(tr, OWN_SNAPSHOT_FRACTIONS),
+                plane=tr.config.plane,
+                a_p=float(tr.params.a_p),
+                behind=default_behind(tr.frames[0].positions),
+                columns=len(OWN_SNAPSHOT_FRACTIONS),
+                suptitle=f"{'initial state from a file' if setup == 'file' else setup}{heads_note}",
+            )
         elif tr.config.plane == "free":  # a falling cloud: side views and its measurements
             measures = per_group[key][0]["falling"]
             fall = np.asarray(measures["fall"])
@@ -226,9 +265,19 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
     # Fig. 9
     circ = [g for g in by_setup.get("circle", []) if "heads" in g]
     if circ:
-        series = [{"times": g["heads"]["w_h"]["times"], "w_mean": g["heads"]["w_h"]["mean"], "w_std": g["heads"]["w_h"]["std"],
-                   "l_mean": g["heads"]["l_h"]["mean"], "l_std": g["heads"]["l_h"]["std"], "label": _label(g["a_p"], g["kernel"]),
-                   "a_p": g["a_p"], "v_s": g["v_s"]} for g in circ]
+        series = [
+            {
+                "times": g["heads"]["w_h"]["times"],
+                "w_mean": g["heads"]["w_h"]["mean"],
+                "w_std": g["heads"]["w_h"]["std"],
+                "l_mean": g["heads"]["l_h"]["mean"],
+                "l_std": g["heads"]["l_h"]["std"],
+                "label": _label(g["a_p"], g["kernel"]),
+                "a_p": g["a_p"],
+                "v_s": g["v_s"],
+            }
+            for g in circ
+        ]
         save(fig9a_head_size, "fig09a_head_size", series)
     rect = [g for g in by_setup.get("rectangle", []) if "final_heads" in g]
     if rect:
@@ -240,15 +289,22 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
             save(fig9c_width_vs_radius, "fig09c_width_vs_radius", wr["a_p_mm"], wr["w_h_mean_mm"], wr["w_h_std_mm"])
     xy = [(g, per_group[key]) for g, key in zip(groups, keys) if g["plane"] == "xy"]
     if xy:
-        series = [{"n_head": np.concatenate([r["heads"]["n_head_particles"] for r in runs]),
-                   "v_f": np.concatenate([r["heads"]["v_f_over_v_s"] for r in runs]),
-                   "label": f"{g['setup']}, {_label(g['a_p'], g['kernel'])}", "a_p": g["a_p"]} for g, runs in xy]
+        series = [
+            {
+                "n_head": np.concatenate([r["heads"]["n_head_particles"] for r in runs]),
+                "v_f": np.concatenate([r["heads"]["v_f_over_v_s"] for r in runs]),
+                "label": f"{g['setup']}, {_label(g['a_p'], g['kernel'])}",
+                "a_p": g["a_p"],
+            }
+            for g, runs in xy
+        ]
         save(fig_head_size_vs_speed, "head_size_vs_speed", series)
     return files
 
 
-def report_runs(run_dirs: Sequence, out_dir: str | os.PathLike, *, figures: bool = True, samples: int = facts.SAMPLES,
-                progress: bool = False) -> dict:
+def report_runs(
+    run_dirs: Sequence, out_dir: str | os.PathLike, *, figures: bool = True, samples: int = facts.SAMPLES, progress: bool = False
+) -> dict:
     """Analyse runs, draw the figures and write ``analysis.json`` into ``out_dir``; return the analysis.
 
     Also written: ``sweep.csv``, the main observables per group of replicas with their 95 % intervals

@@ -59,9 +59,14 @@ def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path
         if on_axis:
             ax.set_xlabel(parameters[0])
         else:
-            ax.set_xticks(range(len(points)), [", ".join(f"{p.split('.')[-1]}={v}" for p, v in zip(parameters, pt)) for pt in points],
-                          rotation=30, ha="right", fontsize=7)
-    for ax in axes[len(shown):]:
+            ax.set_xticks(
+                range(len(points)),
+                [", ".join(f"{p.split('.')[-1]}={v}" for p, v in zip(parameters, pt)) for pt in points],
+                rotation=30,
+                ha="right",
+                fontsize=7,
+            )
+    for ax in axes[len(shown) :]:
         ax.set_visible(False)
     legend_if_labelled(axes[0], [{"label": label} for label in lines], fontsize=7)
     save_figure(fig, path)

@@ -18,9 +18,7 @@ from .dynamics import Dynamics
 __all__ = ["max_rate"]
 
 
-def max_rate(
-    model: Dynamics, positions: NDArray[np.float64], pairs: NDArray[np.int64], iterations: int = 200, seed: int = 0
-) -> float:
+def max_rate(model: Dynamics, positions: NDArray[np.float64], pairs: NDArray[np.int64], iterations: int = 200, seed: int = 0) -> float:
     """Largest eigenvalue of M K at ``positions``, by power iteration.
 
     Parameters

@@ -56,12 +56,7 @@ __all__ = [
 
 
 def mobility_product(
-    positions: ArrayLike,
-    radii: ArrayLike,
-    forces: ArrayLike,
-    kernel: str = "paper",
-    backend: str = DEFAULT_BACKEND,
-    **options: Any,
+    positions: ArrayLike, radii: ArrayLike, forces: ArrayLike, kernel: str = "paper", backend: str = DEFAULT_BACKEND, **options: Any
 ) -> NDArray[np.float64]:
     """Particle velocities induced by given forces through the fluid (paper Eqs. 4 and 8-9).
 

@@ -35,8 +35,16 @@ class AutoMobility(MobilityOperator):
 
     name = "auto"
 
-    def __init__(self, radii, dim: int, kernel="paper", precision: str = DEFAULT_PRECISION, tolerance: float = DEFAULT_TOLERANCE,
-                 crossover: int = FMM_CROSSOVER_N, **options: Any) -> None:
+    def __init__(
+        self,
+        radii,
+        dim: int,
+        kernel="paper",
+        precision: str = DEFAULT_PRECISION,
+        tolerance: float = DEFAULT_TOLERANCE,
+        crossover: int = FMM_CROSSOVER_N,
+        **options: Any,
+    ) -> None:
         super().__init__(radii, dim, kernel, **options)
         if isinstance(crossover, bool) or not isinstance(crossover, (int, np.integer)) or crossover < 1:
             raise ValueError(f"crossover must be a whole number of particles >= 1, got {crossover!r}")

@@ -28,6 +28,7 @@ __all__ = ["MobilityOperator", "SELF_MOBILITY"]
 SELF_MOBILITY = 1.0 / (6.0 * math.pi)
 """Stokes self-mobility of a sphere of unit radius in unit viscosity, 1 / (6 pi)."""
 
+
 class MobilityOperator(ABC):
     """``M(r) . F`` for fixed radii, dimension and kernel.
 
@@ -51,9 +52,7 @@ class MobilityOperator(ABC):
     kernels: ClassVar[tuple[str, ...]] = FREE_SPACE_KERNELS
     """The kernels this class evaluates: by default those that are functions of the separations alone."""
 
-    def __init__(
-        self, radii: ArrayLike, dim: int, kernel: str | Kernel = "paper", *, plane: str | None = None, **options: Any
-    ) -> None:
+    def __init__(self, radii: ArrayLike, dim: int, kernel: str | Kernel = "paper", *, plane: str | None = None, **options: Any) -> None:
         radii = np.ascontiguousarray(radii, dtype=np.float64)
         if radii.ndim != 1:
             raise ValueError(f"radii must have shape (N,), got {radii.shape}")

@@ -197,13 +197,6 @@ class DirectMobility(MobilityOperator):
         else:
             high = low = pos  # the double sum reads no low part
         out = _compiled(self.kernel.name, self.dim, mixed)(
-            high,
-            low,
-            self._inv_radii,
-            f,
-            self._pair_p,
-            self._pair_q,
-            f.astype(np.float32) if mixed else f,
-            numba.get_num_threads(),
+            high, low, self._inv_radii, f, self._pair_p, self._pair_q, f.astype(np.float32) if mixed else f, numba.get_num_threads()
         )
         return out.T

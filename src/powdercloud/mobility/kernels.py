@@ -162,15 +162,19 @@ class Kernel:
         return self.coefficients is not None or self.wall
 
 
-PAPER = Kernel("paper", "the paper's Eq. 3 tensor, source radius only", paper_coefficients, False, paper_coefficients32,
-               paper_parameters)
-RPY = Kernel("rpy", "symmetric Rotne-Prager-Yamakawa for unequal spheres, with overlap branches", rpy_coefficients, True,
-             rpy_coefficients32, rpy_parameters)
+PAPER = Kernel("paper", "the paper's Eq. 3 tensor, source radius only", paper_coefficients, False, paper_coefficients32, paper_parameters)
+RPY = Kernel(
+    "rpy", "symmetric Rotne-Prager-Yamakawa for unequal spheres, with overlap branches", rpy_coefficients, True, rpy_coefficients32, rpy_parameters
+)
 NONE = Kernel("none", "no drag coupling, Stokes drag F/(6 pi a) only: the paper's control", None, symmetric=True)
-RPY_WALL = Kernel("rpy-wall", "RPY corrected for the no-slip slope (Swan & Brady 2007): screened, not the paper's", None,
-                  symmetric=True, wall=True)
-RPY_WALL_LUB = Kernel("rpy-wall-lub", "rpy-wall with the exact near-wall self-mobilities (Brenner; O'Neill), pair terms "
-                      "damped to stay positive definite", None, symmetric=True, wall=True)
+RPY_WALL = Kernel("rpy-wall", "RPY corrected for the no-slip slope (Swan & Brady 2007): screened, not the paper's", None, symmetric=True, wall=True)
+RPY_WALL_LUB = Kernel(
+    "rpy-wall-lub",
+    "rpy-wall with the exact near-wall self-mobilities (Brenner; O'Neill), pair terms damped to stay positive definite",
+    None,
+    symmetric=True,
+    wall=True,
+)
 
 KERNELS: dict[str, Kernel] = {k.name: k for k in (PAPER, RPY, NONE, RPY_WALL, RPY_WALL_LUB)}
 """The kernels, by name."""

@@ -30,13 +30,19 @@ from .kernels import Kernel, get_kernel
 __all__ = ["BACKENDS", "DEFAULT_BACKEND", "backend_class", "make_mobility", "resolved_options"]
 
 BACKENDS: dict[str, tuple[str, ...]] = {
-    "numba": ("powdercloud.mobility.direct:DirectMobility", "powdercloud.mobility.wall:WallMobility",
-              "powdercloud.mobility.wall_lub:LubricatedWallMobility"),
+    "numba": (
+        "powdercloud.mobility.direct:DirectMobility",
+        "powdercloud.mobility.wall:WallMobility",
+        "powdercloud.mobility.wall_lub:LubricatedWallMobility",
+    ),
     "numpy": ("powdercloud.mobility.reference:DenseMobility",),
     "fmm": ("powdercloud.mobility.fmm:FmmMobility",),
     "jax": ("powdercloud.mobility.jaxback:JaxMobility",),
-    "auto": ("powdercloud.mobility.auto:AutoMobility", "powdercloud.mobility.wall:WallMobility",
-             "powdercloud.mobility.wall_lub:LubricatedWallMobility"),
+    "auto": (
+        "powdercloud.mobility.auto:AutoMobility",
+        "powdercloud.mobility.wall:WallMobility",
+        "powdercloud.mobility.wall_lub:LubricatedWallMobility",
+    ),
 }
 """Mobility back ends by name: the ``"module:Class"`` of each :class:`MobilityOperator` subclass that
 implements it, the one whose options are the back end's first."""
@@ -101,13 +107,7 @@ def resolved_options(backend: str, kernel: str | Kernel, options: Mapping[str, A
 
 
 def make_mobility(
-    radii: ArrayLike,
-    dim: int,
-    kernel: str | Kernel = "paper",
-    backend: str = DEFAULT_BACKEND,
-    *,
-    plane: str | None = None,
-    **options: Any,
+    radii: ArrayLike, dim: int, kernel: str | Kernel = "paper", backend: str = DEFAULT_BACKEND, *, plane: str | None = None, **options: Any
 ) -> MobilityOperator:
     """Prepare the mobility operator of back end ``backend`` for ``kernel``.
 

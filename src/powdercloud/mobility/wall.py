@@ -66,9 +66,15 @@ def wall_correction(rx, ry, rz_image, h, a):
     f4 = ez * (3.0 * hh * rho - 10.0 * rho5) * 2.0 / 3.0
     f5 = -(3.0 * hh * hh * ez2 * rho + 3.0 * ez2 * rho3 + (2.0 - 15.0 * ez2) * rho5) * 4.0 / 3.0
     return (
-        f1 + f2 * ex * ex, f2 * ex * ey, f2 * ex * ez + f3 * ex,
-        f2 * ey * ex, f1 + f2 * ey * ey, f2 * ey * ez + f3 * ey,
-        f2 * ez * ex + f4 * ex, f2 * ez * ey + f4 * ey, f1 + f2 * ez * ez + f3 * ez + f4 * ez + f5,
+        f1 + f2 * ex * ex,
+        f2 * ex * ey,
+        f2 * ex * ez + f3 * ex,
+        f2 * ey * ex,
+        f1 + f2 * ey * ey,
+        f2 * ey * ez + f3 * ey,
+        f2 * ez * ex + f4 * ex,
+        f2 * ez * ey + f4 * ey,
+        f1 + f2 * ez * ez + f3 * ez + f4 * ez + f5,
     )
 
 
@@ -150,8 +156,10 @@ class WallMobility(MobilityOperator):
             raise ValueError("the wall-corrected mobility needs the plane of 2 coordinates: plane='xy' (on the slope) or 'xz'")
         self.geometry = get_plane(self.plane or "xyz")
         if not self.geometry.slope:
-            raise ValueError(f"kernel {self.kernel.name!r} needs the slope as a wall, and plane {self.plane!r} has none "
-                             "(unbounded fluid); use a free-space kernel: 'paper' or 'rpy'")
+            raise ValueError(
+                f"kernel {self.kernel.name!r} needs the slope as a wall, and plane {self.plane!r} has none "
+                "(unbounded fluid); use a free-space kernel: 'paper' or 'rpy'"
+            )
 
     def _product(self, positions: NDArray[np.float64], forces: NDArray[np.float64]) -> NDArray[np.float64]:
         g = self.geometry

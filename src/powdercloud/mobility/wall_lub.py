@@ -44,8 +44,17 @@ from numpy.typing import NDArray
 
 from .wall import WallMobility, self_wall
 
-__all__ = ["MIN_GAP", "BLEND", "LubricatedWallMobility", "brenner_normal", "gcb_parallel", "faxen_parallel",
-           "parallel_mobility", "self_mobility", "damping"]
+__all__ = [
+    "MIN_GAP",
+    "BLEND",
+    "LubricatedWallMobility",
+    "brenner_normal",
+    "gcb_parallel",
+    "faxen_parallel",
+    "parallel_mobility",
+    "self_mobility",
+    "damping",
+]
 
 MIN_GAP = 0.01
 """The smallest gap between a sphere and the wall the mobility sees, in units of its radius: the

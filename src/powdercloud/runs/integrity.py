@@ -84,13 +84,18 @@ def inspect_folder(run_dir: Path, manifest: Manifest) -> list[str]:
         problems.append(f"{OBSERVABLES} has {rows} rows, fewer than the checkpoint's {at} frames: repeat the run with {repeat}")
         files_lost = True
     if frames is not None and frames < kept_frames(at, every, last):
-        problems.append(f"{TRAJECTORY} has {frames} frames, fewer than the checkpoint's {kept_frames(at, every, last)}: "
-                        f"repeat the run with {repeat}")
+        problems.append(f"{TRAJECTORY} has {frames} frames, fewer than the checkpoint's {kept_frames(at, every, last)}: repeat the run with {repeat}")
         files_lost = True
     if status.state == "finished" and not files_lost:
-        short = [f"{what} {have} of {want}" for what, have, want in (
-            ("status", status.frames, total), ("table rows", rows, total), ("trajectory frames", frames, kept_frames(total, every, last)))
-            if have is not None and have < want]
+        short = [
+            f"{what} {have} of {want}"
+            for what, have, want in (
+                ("status", status.frames, total),
+                ("table rows", rows, total),
+                ("trajectory frames", frames, kept_frames(total, every, last)),
+            )
+            if have is not None and have < want
+        ]
         if short:
             problems.append(f"{STATUS_AHEAD}{', '.join(short)}: continue it with {resume}")
     return problems

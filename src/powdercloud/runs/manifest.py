@@ -266,7 +266,7 @@ class Manifest(Record):
         if not isinstance(data, dict):
             raise RunFolderError(f"{source} is not a powdercloud manifest (not a JSON object)")
         if data.get("format", MANIFEST_FORMAT) != MANIFEST_FORMAT:
-            raise RunFolderError(f"{source} is not a powdercloud manifest (no \"format\": \"{MANIFEST_FORMAT}\")")
+            raise RunFolderError(f'{source} is not a powdercloud manifest (no "format": "{MANIFEST_FORMAT}")')
         version = data.get("format_version", 1)
         if version == 1:
             data = _from_format_1(data, source)

@@ -84,9 +84,7 @@ class RunPlan:
         every = self.resolved.trajectory_every
         kept = f"; the trajectory keeps one frame in {every}, and the last" if every > 1 else ""
         options = lambda d: ", ".join(f"{k} = {v}" for k, v in d.items()) or "defaults"  # noqa: E731
-        where = (
-            f"from {c.setup.path} ({c.setup.units})" if c.setup.name == "file" else f"seed {c.setup.seed}, replica {c.setup.replica}"
-        )
+        where = f"from {c.setup.path} ({c.setup.units})" if c.setup.name == "file" else f"seed {c.setup.seed}, replica {c.setup.replica}"
         forces = "; ".join(f"{f.function} ({options(f.params)})" for f in c.forces) or "none"
         return "\n".join(
             [
@@ -95,8 +93,7 @@ class RunPlan:
                 f"mu = {p.mu:.4g} Pa s, k_n = {p.k_n:g} N/m, g = {p.g:g} m/s^2, theta = {p.theta_deg:g} deg, "
                 f"polydispersity {p.polydispersity:g}",
                 f"derived    gamma = {p.gamma:.4g}, v_s = {p.v_s:.4g} m/s, time unit mu a_p / k_n = {p.time_unit:.4g} s",
-                f"time       t_end = {c.run.t_end_ms:g} ms, frames every {c.run.frame_interval_ms:g} ms "
-                f"({s.n_frames} frames), {s.step_text}{steps}",
+                f"time       t_end = {c.run.t_end_ms:g} ms, frames every {c.run.frame_interval_ms:g} ms ({s.n_frames} frames), {s.step_text}{steps}",
                 f"method     kernel {c.run.kernel}, back end {c.run.backend} ({options(s.backend_options)}), "
                 f"integrator {c.run.integrator} ({options(c.run.integrator_options)})",
                 f"forces     {forces}",
@@ -134,8 +131,13 @@ def _load_spec(spec: Any) -> tuple[dict[str, Any], str | None, Manifest | None]:
     )
 
 
-def plan(spec: Any = None, overrides: Mapping[str, Any] | None = None, *, labels: Mapping[str, str] | None = None,
-         initial_state: Configuration | None = None) -> RunPlan:
+def plan(
+    spec: Any = None,
+    overrides: Mapping[str, Any] | None = None,
+    *,
+    labels: Mapping[str, str] | None = None,
+    initial_state: Configuration | None = None,
+) -> RunPlan:
     """Resolve a run and build its initial state, writing nothing.
 
     Parameters
@@ -165,8 +167,7 @@ def plan(spec: Any = None, overrides: Mapping[str, Any] | None = None, *, labels
         For a spec that is a run folder or an unreadable manifest.
     """
     if overrides is not None and not isinstance(overrides, Mapping):
-        raise ConfigError(f"overrides must map dotted config fields to values, e.g. {{'setup.n': 500}}; got a "
-                          f"{type(overrides).__name__}")
+        raise ConfigError(f"overrides must map dotted config fields to values, e.g. {{'setup.n': 500}}; got a {type(overrides).__name__}")
     if isinstance(spec, Configuration):
         if initial_state is not None:
             raise ConfigError("give the initial state once: as the spec or as initial_state, not both")
@@ -193,12 +194,9 @@ def plan(spec: Any = None, overrides: Mapping[str, Any] | None = None, *, labels
             ExternalForces(resolved.forces, resolved.params, resolved.plane).check(configuration.positions, configuration.radii)
         except ForceError as exc:
             raise ConfigError(str(exc)) from None
-    if manifest is not None and manifest.setup.initial_state_sha256 not in (
-        None, fingerprint(configuration.positions, configuration.radii)
-    ):
+    if manifest is not None and manifest.setup.initial_state_sha256 not in (None, fingerprint(configuration.positions, configuration.radii)):
         log.warning(
-            "the initial state differs from that of the original run (the set-up code or its options "
-            "changed); the run will not repeat it exactly"
+            "the initial state differs from that of the original run (the set-up code or its options changed); the run will not repeat it exactly"
         )
     setup = resolved.config.setup
     if initial_state is not None:

@@ -26,8 +26,23 @@ from pydantic import BaseModel, ConfigDict, Field
 from ..config import ResolvedRun
 from ..params import PhysicalParams
 
-__all__ = ["Record", "State", "SetupRecord", "Reduced", "Units", "PhysicsRecord", "ForceRecord", "ResolvedRecord", "Status", "Thinning",
-           "Extension", "Repeats", "Batch", "now", "info_si"]
+__all__ = [
+    "Record",
+    "State",
+    "SetupRecord",
+    "Reduced",
+    "Units",
+    "PhysicsRecord",
+    "ForceRecord",
+    "ResolvedRecord",
+    "Status",
+    "Thinning",
+    "Extension",
+    "Repeats",
+    "Batch",
+    "now",
+    "info_si",
+]
 
 State = Literal["running", "interrupted", "failed", "finished"]
 """How a run stands."""
@@ -133,8 +148,14 @@ class PhysicsRecord(Record):
     def params(self) -> PhysicalParams:
         """The :class:`PhysicalParams` these are."""
         return PhysicalParams(
-            a_p=self.a_p, rho_p=self.rho_p, rho_f=self.rho_f, mu=self.mu, k_n=self.k_n, g=self.g,
-            theta_deg=self.theta_deg, polydispersity=self.polydispersity,
+            a_p=self.a_p,
+            rho_p=self.rho_p,
+            rho_f=self.rho_f,
+            mu=self.mu,
+            k_n=self.k_n,
+            g=self.g,
+            theta_deg=self.theta_deg,
+            polydispersity=self.polydispersity,
         )
 
 
@@ -202,9 +223,15 @@ class ResolvedRecord(Record):
             integrator=r.integrator,
             physics_si=PhysicsRecord(**p.to_dict()),
             dimensionless=Reduced(
-                gamma=p.gamma, theta_deg=p.theta_deg, v_s=p.v_s_dimensionless, t_end=resolved.t_end,
-                frame_interval=resolved.frame_interval, dt_requested=resolved.dt, dt=resolved.dt_used,
-                dt_default=resolved.dt_default, dt_limit=resolved.dt_limit,
+                gamma=p.gamma,
+                theta_deg=p.theta_deg,
+                v_s=p.v_s_dimensionless,
+                t_end=resolved.t_end,
+                frame_interval=resolved.frame_interval,
+                dt_requested=resolved.dt,
+                dt=resolved.dt_used,
+                dt_default=resolved.dt_default,
+                dt_limit=resolved.dt_limit,
             ),
             units=Units(length_m=p.length_unit, time_s=tu, velocity_m_s=p.velocity_unit, force_N=p.force_unit),
             gamma=p.gamma,
@@ -219,8 +246,10 @@ class ResolvedRecord(Record):
             n_frames=resolved.n_frames + 1,
             steps_per_frame=resolved.steps_per_frame,
             n_steps=None if resolved.steps_per_frame is None else resolved.n_frames * resolved.steps_per_frame,
-            forces=tuple(ForceRecord(function=c.function, params=dict(c.params), source_sha256=f.source_sha256)
-                         for c, f in zip(resolved.config.forces, resolved.forces)),
+            forces=tuple(
+                ForceRecord(function=c.function, params=dict(c.params), source_sha256=f.source_sha256)
+                for c, f in zip(resolved.config.forces, resolved.forces)
+            ),
         )
 
     @property

@@ -84,8 +84,10 @@ def check_memory(n: int) -> None:
     """
     need, have = memory_needed(n), memory_available()
     if have is not None and need > have:
-        raise ConfigError(f"N = {n} needs about {_gb(need)} of memory and this machine has {_gb(have)} available; "
-                          "give fewer particles, or run it on a larger machine")
+        raise ConfigError(
+            f"N = {n} needs about {_gb(need)} of memory and this machine has {_gb(have)} available; "
+            "give fewer particles, or run it on a larger machine"
+        )
 
 
 def check_disk(resolved: ResolvedRun, n: int, run_dir: str | os.PathLike) -> None:
@@ -98,5 +100,7 @@ def check_disk(resolved: ResolvedRun, n: int, run_dir: str | os.PathLike) -> Non
     """
     need, free = disk_needed(resolved, n), disk_free(run_dir)
     if need > free:
-        raise ConfigError(f"the run writes about {_gb(need)} ({resolved.n_frames + 1} frames of N = {n}) and {run_dir} has "
-                          f"{_gb(free)} free; keep fewer frames (--trajectory-every, --frame-interval-ms) or write elsewhere (--out)")
+        raise ConfigError(
+            f"the run writes about {_gb(need)} ({resolved.n_frames + 1} frames of N = {n}) and {run_dir} has "
+            f"{_gb(free)} free; keep fewer frames (--trajectory-every, --frame-interval-ms) or write elsewhere (--out)"
+        )

@@ -178,8 +178,7 @@ class Run:
 
     def _state_text(self) -> str:
         state, status, where = self.state, self.status, self.path
-        go_on = (f"powdercloud run --resume {where}" if self.manifest.batch is None else
-                 "the powdercloud ensemble command that ran it (batched)")
+        go_on = f"powdercloud run --resume {where}" if self.manifest.batch is None else "the powdercloud ensemble command that ran it (batched)"
         if state == "interrupted" and status.state == "running":
             return f"interrupted (the process stopped without finishing); continue with: {go_on}"
         if state == "running":
@@ -217,7 +216,8 @@ class Run:
             f"method     kernel {res.kernel}, back end {res.backend}, integrator {res.integrator}, {res.step_text}"
             + ("" if (b := self.manifest.batch) is None else f"; batched, slot {b.slot + 1} of {len(b.group)}"),
             *([f"forces     {'; '.join(f'{f.function} {json.dumps(f.params)}' for f in res.forces)}"] if res.forces else []),
-            f"progress   t = {t_ms:.4g} / {t_end_ms:g} ms ({100 * t_ms / t_end_ms:.0f}%)" + (f", step {int(last('step'))}" if rows else "")
+            f"progress   t = {t_ms:.4g} / {t_end_ms:g} ms ({100 * t_ms / t_end_ms:.0f}%)"
+            + (f", step {int(last('step'))}" if rows else "")
             + "".join(f"; extended from {e.from_t_end_ms:g} ms ({e.at[:10]})" for e in self.manifest.extended),
             f"frames     {rows} of {res.n_frames} written"
             + (f", the trajectory keeps {self.frames_written} (one in {every})" if every > 1 else "")
@@ -242,8 +242,10 @@ class Run:
             )
         else:
             lines.append("front      - (needs two frames)")
-        lines.append("regime     the run solves the dimensionless model (Stokes drag, no inertia): it describes particles of these "
-                     "sizes and speeds only where Re_p and St are well below 1")
+        lines.append(
+            "regime     the run solves the dimensionless model (Stokes drag, no inertia): it describes particles of these "
+            "sizes and speeds only where Re_p and St are well below 1"
+        )
         lines.append(f"code       {self.environment.code_text}; created {self.manifest.created or '?'}")
         lines.extend(f"problem    {p}" for p in problems)
         return "\n".join(lines)

@@ -181,8 +181,9 @@ def _prepare_folder(run_dir: Path, overwrite: bool, the_plan: RunPlan) -> RunLoc
     """Make ``run_dir`` ready for a new run and lock it: refuse to replace a run unless asked, check it is
     writable, remove the old run's files under the lock (``overwrite``)."""
     if run_dir.is_symlink() and not run_dir.exists():
-        raise RunFolderError(f"output folder {run_dir} is a broken symbolic link (to {os.readlink(run_dir)}); remove it, or "
-                             "choose another folder with --out")
+        raise RunFolderError(
+            f"output folder {run_dir} is a broken symbolic link (to {os.readlink(run_dir)}); remove it, or choose another folder with --out"
+        )
     if run_dir.exists() and not run_dir.is_dir():
         raise RunFolderError(f"output folder {run_dir} exists and is not a folder; choose another with --out")
     ours = [p for p in run_dir.glob("*") if p.name in RUN_FILES or p.name.startswith("initial_state")] if run_dir.is_dir() else []
@@ -191,9 +192,7 @@ def _prepare_folder(run_dir: Path, overwrite: bool, the_plan: RunPlan) -> RunLoc
         with contextlib.suppress(RunFolderError):
             state = f"a {read_manifest(run_dir).status.state} run"
         cont = "" if state == "a finished run" else f"continue it with --resume {run_dir}, "
-        raise RunFolderError(
-            f"{run_dir} already holds {state}; {cont}replace it with --overwrite, or choose another folder with --out"
-        )
+        raise RunFolderError(f"{run_dir} already holds {state}; {cont}replace it with --overwrite, or choose another folder with --out")
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         probe = run_dir / f".write-test-{os.getpid()}"
@@ -216,8 +215,7 @@ def _prepare_folder(run_dir: Path, overwrite: bool, the_plan: RunPlan) -> RunLoc
     free = shutil.disk_usage(run_dir).free
     if free < need:
         log.warning(
-            "only %.3g MB free in %s; the trajectory needs about %.3g MB (the run stops cleanly if the disk fills)",
-            free / 1e6, run_dir, need / 1e6,
+            "only %.3g MB free in %s; the trajectory needs about %.3g MB (the run stops cleanly if the disk fills)", free / 1e6, run_dir, need / 1e6
         )
     return lock
 
@@ -234,8 +232,7 @@ def _write_run_files(run_dir: Path, the_plan: RunPlan, command: str | None, batc
         config = config.model_copy(update={"setup": setup.model_copy(update={"path": copy.name})})
         resolved = dataclasses.replace(resolved, config=config)
     manifest = Manifest.new(
-        resolved, the_plan.configuration, run_dir, command=command, observable_columns=OBSERVABLE_COLUMNS,
-        repeats=the_plan.repeats, batch=batch,
+        resolved, the_plan.configuration, run_dir, command=command, observable_columns=OBSERVABLE_COLUMNS, repeats=the_plan.repeats, batch=batch
     )
     write_manifest(run_dir, manifest)
     _write_config(run_dir, config)
@@ -244,10 +241,7 @@ def _write_run_files(run_dir: Path, the_plan: RunPlan, command: str | None, batc
 
 def _write_config(run_dir: Path, config) -> None:
     """config.toml: the run's resolved configuration, from which ``powdercloud run`` repeats it."""
-    header = (
-        f"powdercloud run configuration, resolved ({now()}).\n"
-        f"Repeat this run with: powdercloud run {run_dir / CONFIG} --out NEW_DIR"
-    )
+    header = f"powdercloud run configuration, resolved ({now()}).\nRepeat this run with: powdercloud run {run_dir / CONFIG} --out NEW_DIR"
     atomic_write(run_dir / CONFIG, dump_config(config, header=header).encode())
 
 
@@ -401,9 +395,7 @@ def resume_point(run_dir: Path, manifest: Manifest) -> tuple[ResolvedRun, Resume
         log.info("no checkpoint yet in %s: starting the run again from t = 0", run_dir)
         configuration = resolved.initial_state()
         if configuration.n != manifest.setup.n or fingerprint(configuration.positions, configuration.radii) != manifest.setup.initial_state_sha256:
-            raise RunFolderError(
-                f"the initial state of {run_dir} cannot be rebuilt (the set-up code changed); start it again in a new folder"
-            )
+            raise RunFolderError(f"the initial state of {run_dir} cannot be rebuilt (the set-up code changed); start it again in a new folder")
         for name in (TRAJECTORY, OBSERVABLES):
             with contextlib.suppress(FileNotFoundError):
                 (run_dir / name).unlink()

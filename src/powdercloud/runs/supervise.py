@@ -186,8 +186,15 @@ class Recording:
         """
         front = functools.partial(front_position, radii=sim.config.radii, plane=sim.config.plane)
         self.recorder = RunRecorder(
-            self.book.run_dir, sim, self.book.manifest.run_id, checkpoint_every, front, resume=resume_at,
-            trajectory_every=resolved.trajectory_every, last_frame=resolved.n_frames, folder=self.book.folder,
+            self.book.run_dir,
+            sim,
+            self.book.manifest.run_id,
+            checkpoint_every,
+            front,
+            resume=resume_at,
+            trajectory_every=resolved.trajectory_every,
+            last_frame=resolved.n_frames,
+            folder=self.book.folder,
         )
         self._status_at = self.recorder.checkpointed_frames
         return self.recorder
@@ -321,8 +328,10 @@ def supervise(
     bar = RunProgress(t_end_ms, quiet=not show_progress, console=console)
     recording = Recording(book, tu)
     with run_log(run_dir):
-        with ending([recording], bar, f"the run in {run_dir}", run_dir, f"continue it with: powdercloud run --resume {run_dir}"), \
-                stop_on_signals() as flag:
+        with (
+            ending([recording], bar, f"the run in {run_dir}", run_dir, f"continue it with: powdercloud run --resume {run_dir}"),
+            stop_on_signals() as flag,
+        ):
             recorder = recording.open(sim, resolved, resume_at, checkpoint_every)
             log.info("running %s, N = %d, to t = %g ms; writing %s", resolved.config.setup.name, sim.config.n, t_end_ms, run_dir)
             bar.start(sim.time * tu * 1e3, sim.step)

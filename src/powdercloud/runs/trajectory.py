@@ -63,14 +63,7 @@ class GsdWriter:
     of wall time, so the file is readable while the run goes on; :meth:`sync` flushes at once.
     """
 
-    def __init__(
-        self,
-        path: str | os.PathLike,
-        config: Configuration,
-        params: PhysicalParams,
-        mode: str = "x",
-        flush_every: float = 5.0,
-    ) -> None:
+    def __init__(self, path: str | os.PathLike, config: Configuration, params: PhysicalParams, mode: str = "x", flush_every: float = 5.0) -> None:
         self.flush_every = float(flush_every)
         self._flushed = time.monotonic()
         self.path = Path(path)
@@ -187,9 +180,7 @@ def select_gsd_frames(path: str | os.PathLike, frames: Iterable[int]) -> None:
     try:
         names = src.find_matching_chunk_names("")
         with replaced_atomically(path) as tmp:
-            with gsd.fl.open(
-                str(tmp), "w", application=src.application, schema=src.schema, schema_version=list(src.schema_version)
-            ) as dst:
+            with gsd.fl.open(str(tmp), "w", application=src.application, schema=src.schema, schema_version=list(src.schema_version)) as dst:
                 for f in frames:
                     for name in names:
                         if src.chunk_exists(frame=f, name=name):

@@ -54,14 +54,12 @@ __all__ = [
     "area_fraction",
 ]
 
-SETUPS = {"circle": circle, "rectangle": rectangle, "triangle": triangle, "cap": cap, "box": box, "prism": prism,
-          "sphere": sphere}
+SETUPS = {"circle": circle, "rectangle": rectangle, "triangle": triangle, "cap": cap, "box": box, "prism": prism, "sphere": sphere}
 """The named set-ups and their factories (the paper's three, the 3D clouds of :mod:`.clouds`, the
 falling cloud of :mod:`.falling`)."""
 PLANE_OF = {"circle": "xy", "rectangle": "xy", "triangle": "xz", "cap": "xyz", "box": "xyz", "prism": "xyz", "sphere": "free"}
 """The simulated plane of each named set-up."""
-SIZE_ARGUMENT = {"circle": "radius", "rectangle": "width", "triangle": "depth", "cap": "radius", "box": "width", "prism": "depth",
-                 "sphere": "radius"}
+SIZE_ARGUMENT = {"circle": "radius", "rectangle": "width", "triangle": "depth", "cap": "radius", "box": "width", "prism": "depth", "sphere": "radius"}
 """The keyword of each set-up's size (R, W or D)."""
 
 

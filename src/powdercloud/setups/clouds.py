@@ -45,8 +45,7 @@ def _positive(name: str, value: float) -> None:
         raise ValueError(f"{name} must be positive [a_p], got {value!r}")
 
 
-def cap(n: int = N, radius: float | None = None, *, params: PhysicalParams | None = None, seed: int = 0,
-        replica: int = 0) -> Configuration:
+def cap(n: int = N, radius: float | None = None, *, params: PhysicalParams | None = None, seed: int = 0, replica: int = 0) -> Configuration:
     """Hemispherical cap of radius R resting on the slope, centred at the origin.
 
     Parameters
@@ -67,13 +66,20 @@ def cap(n: int = N, radius: float | None = None, *, params: PhysicalParams | Non
     if radius is None:
         radius = (3.0 * _volume(n, radii) / (2.0 * math.pi)) ** (1 / 3)
     _positive("cap radius", radius)
-    pos = random_packing(lambda p: np.einsum("ij,ij->i", p, p) <= radius**2, np.array([-radius, -radius, 0.0]),
-                         np.array([radius, radius, radius]), radii, rng, wall=True)
+    pos = random_packing(
+        lambda p: np.einsum("ij,ij->i", p, p) <= radius**2,
+        np.array([-radius, -radius, 0.0]),
+        np.array([radius, radius, radius]),
+        radii,
+        rng,
+        wall=True,
+    )
     return Configuration(pos, radii, "xyz", "cap", {"R": radius, "volume": 2.0 / 3.0 * math.pi * radius**3})
 
 
-def box(n: int = N, width: float | None = None, *, height: float = BOX_LENGTH, params: PhysicalParams | None = None,
-        seed: int = 0, replica: int = 0) -> Configuration:
+def box(
+    n: int = N, width: float | None = None, *, height: float = BOX_LENGTH, params: PhysicalParams | None = None, seed: int = 0, replica: int = 0
+) -> Configuration:
     """Box on the slope, x in [-20, 0], y in [-W, W], z in [0, H] (a lock release).
 
     Parameters
@@ -96,12 +102,12 @@ def box(n: int = N, width: float | None = None, *, height: float = BOX_LENGTH, p
     _positive("box half-width", width)
     lo, hi = np.array([-BOX_LENGTH, -width, 0.0]), np.array([0.0, width, height])
     pos = random_packing(lambda p: np.ones(len(p), dtype=bool), lo, hi, radii, rng, wall=True)
-    return Configuration(pos, radii, "xyz", "box", {"W": width, "height": height, "length": BOX_LENGTH,
-                                                     "volume": 2.0 * width * BOX_LENGTH * height})
+    return Configuration(pos, radii, "xyz", "box", {"W": width, "height": height, "length": BOX_LENGTH, "volume": 2.0 * width * BOX_LENGTH * height})
 
 
-def prism(n: int = N, depth: float | None = None, *, width: float | None = None, params: PhysicalParams | None = None,
-          seed: int = 0, replica: int = 0) -> Configuration:
+def prism(
+    n: int = N, depth: float | None = None, *, width: float | None = None, params: PhysicalParams | None = None, seed: int = 0, replica: int = 0
+) -> Configuration:
     """The x–z triangle (front face of height D at x = 0, base 2D on the slope) extruded over y in [-W, W].
 
     Parameters
@@ -129,5 +135,6 @@ def prism(n: int = N, depth: float | None = None, *, width: float | None = None,
         return p[:, 2] <= height * (1.0 + p[:, 0] / base)
 
     pos = random_packing(inside, np.array([-base, -width, 0.0]), np.array([0.0, width, height]), radii, rng, wall=True)
-    return Configuration(pos, radii, "xyz", "prism", {"D": depth, "W": width, "height": height, "base": base,
-                                                       "volume": 0.5 * height * base * 2.0 * width})
+    return Configuration(
+        pos, radii, "xyz", "prism", {"D": depth, "W": width, "height": height, "base": base, "volume": 0.5 * height * base * 2.0 * width}
+    )

@@ -33,8 +33,7 @@ VOLUME_FRACTION = 0.05
 """Volume fraction of the falling cloud's packing (the literature's clouds are dilute: a few per cent)."""
 
 
-def sphere(n: int = N, radius: float | None = None, *, params: PhysicalParams | None = None, seed: int = 0,
-           replica: int = 0) -> Configuration:
+def sphere(n: int = N, radius: float | None = None, *, params: PhysicalParams | None = None, seed: int = 0, replica: int = 0) -> Configuration:
     """A ball of N particles in unbounded fluid, centred at the origin (plane "free").
 
     Parameters
@@ -68,4 +67,3 @@ def sphere(n: int = N, radius: float | None = None, *, params: PhysicalParams | 
     pos = random_packing(lambda p: np.einsum("ij,ij->i", p, p) <= inner**2, -box, box, radii, rng)
     fraction = filled / (4.0 / 3.0 * math.pi * radius**3)
     return Configuration(pos, radii, "free", "sphere", {"R": radius, "volume_fraction": fraction})
-

@@ -11,6 +11,7 @@ from ..state import Configuration, get_plane
 
 __all__ = ["check_configuration", "from_file", "configuration_text"]
 
+
 def check_configuration(config: Configuration, tolerance: float = 1e-9) -> None:
     """Raise a ValueError naming the first problem: non-finite values, bad radii, overlaps, wall."""
     pos, radii = config.positions, config.radii
@@ -25,17 +26,12 @@ def check_configuration(config: Configuration, tolerance: float = 1e-9) -> None:
         worst = int(np.argmin(gap))
         if gap[worst] < -tolerance:
             i, j = pairs[worst]
-            raise ValueError(
-                f"particles {i} and {j} overlap by {-gap[worst]:.3g} a_p; an initial state must have no overlaps"
-            )
+            raise ValueError(f"particles {i} and {j} overlap by {-gap[worst]:.3g} a_p; an initial state must have no overlaps")
     if config.wall:
         below = radii - pos[:, -1]
         worst = int(np.argmax(below))
         if below[worst] > tolerance:
-            raise ValueError(
-                f"particle {worst} overlaps the slope z = 0 by {below[worst]:.3g} a_p; "
-                "every particle must start with z >= its radius"
-            )
+            raise ValueError(f"particle {worst} overlaps the slope z = 0 by {below[worst]:.3g} a_p; every particle must start with z >= its radius")
 
 
 def configuration_text(config: Configuration) -> str:
@@ -79,8 +75,7 @@ def from_file(path: str | Path, plane: str = "xy", *, a_p: float | None = None, 
     except OSError as exc:
         raise ValueError(f"cannot read initial state {path}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
-        raise ValueError(f"{path} is not a text (UTF-8) file; give an initial state of columns x y [z] radius, "
-                         "one particle a line") from None
+        raise ValueError(f"{path} is not a text (UTF-8) file; give an initial state of columns x y [z] radius, one particle a line") from None
     rows = []
     for lineno, line in enumerate(text.splitlines(), start=1):
         line = line.split("#", 1)[0].strip()
@@ -88,10 +83,7 @@ def from_file(path: str | Path, plane: str = "xy", *, a_p: float | None = None, 
             continue
         fields = line.replace(",", " ").split()
         if len(fields) != dim + 1:
-            raise ValueError(
-                f"{path}:{lineno}: expected {dim + 1} columns (coordinates of plane {plane!r}, then radius), "
-                f"got {len(fields)}"
-            )
+            raise ValueError(f"{path}:{lineno}: expected {dim + 1} columns (coordinates of plane {plane!r}, then radius), got {len(fields)}")
         try:
             rows.append([float(f) for f in fields])
         except ValueError:

@@ -24,6 +24,7 @@ from ..state import Configuration
 
 __all__ = ["random_radii", "area_fraction", "random_packing"]
 
+
 def random_radii(n: int, polydispersity: float, rng: np.random.Generator) -> NDArray[np.float64]:
     """Radii uniform in [1 - p, 1 + p] (units of a_p), as the paper draws them (§2.3).
 

@@ -35,11 +35,7 @@ def _sizes(a_p_mm: float) -> dict[str, float]:
         s = paper_sizes(a_p_mm)
     except ValueError:
         s = paper_sizes(_REFERENCE_A_P_MM)
-    return {
-        "R": s.circle_radius / s.a_p,
-        "W": s.rectangle_width / s.a_p,
-        "D": s.triangle_depth / s.a_p,
-    }
+    return {"R": s.circle_radius / s.a_p, "W": s.rectangle_width / s.a_p, "D": s.triangle_depth / s.a_p}
 
 
 def _rng(seed: int, replica: int) -> np.random.Generator:
@@ -51,14 +47,7 @@ def _check_n(n: int) -> None:
         raise ValueError(f"the number of particles N must be an integer >= 1, got {n!r}")
 
 
-def circle(
-    n: int = N,
-    radius: float | None = None,
-    *,
-    params: PhysicalParams | None = None,
-    seed: int = 0,
-    replica: int = 0,
-) -> Configuration:
+def circle(n: int = N, radius: float | None = None, *, params: PhysicalParams | None = None, seed: int = 0, replica: int = 0) -> Configuration:
     """Disk of particles in the plane of the slope (paper Fig. 3a).
 
     Parameters
@@ -81,20 +70,12 @@ def circle(
         raise ValueError(f"circle radius must be positive [a_p], got {radius!r}")
     rng = _rng(seed, replica)
     radii = random_radii(n, params.polydispersity, rng)
-    pos = random_packing(
-        lambda p: np.einsum("ij,ij->i", p, p) <= radius**2, np.array([-radius] * 2), np.array([radius] * 2), radii, rng
-    )
+    pos = random_packing(lambda p: np.einsum("ij,ij->i", p, p) <= radius**2, np.array([-radius] * 2), np.array([radius] * 2), radii, rng)
     return Configuration(pos, radii, "xy", "circle", {"R": radius, "area": math.pi * radius**2})
 
 
 def rectangle(
-    n: int = N,
-    width: float | None = None,
-    *,
-    reading: str = "half",
-    params: PhysicalParams | None = None,
-    seed: int = 0,
-    replica: int = 0,
+    n: int = N, width: float | None = None, *, reading: str = "half", params: PhysicalParams | None = None, seed: int = 0, replica: int = 0
 ) -> Configuration:
     """Band across the slope in its plane (paper Fig. 3b), front at x = 0, extending upslope.
 
@@ -133,13 +114,7 @@ def rectangle(
 
 
 def triangle(
-    n: int = N,
-    depth: float | None = None,
-    *,
-    aspect: str = "front",
-    params: PhysicalParams | None = None,
-    seed: int = 0,
-    replica: int = 0,
+    n: int = N, depth: float | None = None, *, aspect: str = "front", params: PhysicalParams | None = None, seed: int = 0, replica: int = 0
 ) -> Configuration:
     """Right triangle in the vertical cross-section, resting on the slope (paper Fig. 3c).
 

@@ -30,8 +30,19 @@ from ..mobility import KERNELS, make_mobility, mobility_matrix, mobility_product
 from . import nearwall, references, twospheres
 from .clouds import FAST_ENSEMBLES, measure_ensembles
 
-__all__ = ["TOLERANCE", "KINDS", "Row", "Family", "status", "cloud_family", "two_sphere_family", "wall_family", "kernel_family",
-           "fast_families", "wall_self_mobility"]
+__all__ = [
+    "TOLERANCE",
+    "KINDS",
+    "Row",
+    "Family",
+    "status",
+    "cloud_family",
+    "two_sphere_family",
+    "wall_family",
+    "kernel_family",
+    "fast_families",
+    "wall_self_mobility",
+]
 
 TOLERANCE = 0.01
 """Relative accuracy asked of a mobility or a speed."""
@@ -102,8 +113,16 @@ def status(difference: float, tolerance: float, expected: float | None = None, l
     return LIMIT if lubrication or (expected is not None and expected > tolerance) else FAIL
 
 
-def _row(compared: str, reference: float, source: str, ours: float, expected: float | None, why: str = "",
-         gap: float | None = None, kind: str = "independent") -> Row:
+def _row(
+    compared: str,
+    reference: float,
+    source: str,
+    ours: float,
+    expected: float | None,
+    why: str = "",
+    gap: float | None = None,
+    kind: str = "independent",
+) -> Row:
     """A relative comparison at :data:`TOLERANCE`; ``why`` is the note of a known limit, ``gap`` the
     surface gap of a near-field row, ``kind`` what the reference is (:data:`KINDS`)."""
     diff = ours / reference - 1
@@ -133,24 +152,38 @@ def cloud_family(ensembles: list[dict[str, Any]]) -> Family:
         measured, corrected, lead = float(s.mean()), e["corrected"], e["leading"]
         tol = 3 * sem / corrected + 0.25 * abs(corrected / lead - 1)
         diff = measured / corrected - 1
-        law = ("Hadamard-Rybczynski's 1 + 6(N-1)a/(5R), less our first-order excluded volume 6 phi" if e["shape"] == "ball"
-               else "our derived 1 + 6(N-1)a/(pi R) - (19/4) phi")
-        rows.append(Row(f"{e['shape']}, N = {e['n']}, phi = {e['phi']}: mean speed-up over {len(s)} seeds vs {law} "
-                        f"({e['backend']})", corrected, "hadamard" if e["shape"] == "ball" else "derived",
-                        measured, diff, tol, status(diff, tol), kind="derived"))
+        law = (
+            "Hadamard-Rybczynski's 1 + 6(N-1)a/(5R), less our first-order excluded volume 6 phi"
+            if e["shape"] == "ball"
+            else "our derived 1 + 6(N-1)a/(pi R) - (19/4) phi"
+        )
+        rows.append(
+            Row(
+                f"{e['shape']}, N = {e['n']}, phi = {e['phi']}: mean speed-up over {len(s)} seeds vs {law} ({e['backend']})",
+                corrected,
+                "hadamard" if e["shape"] == "ball" else "derived",
+                measured,
+                diff,
+                tol,
+                status(diff, tol),
+                kind="derived",
+            )
+        )
         continuum = references.continuum_speedup(e["shape"], e["n"], e["phi"], finite=False)
         curves[e["shape"]].append((e["n"], measured / continuum, 3 * sem / continuum, corrected / continuum))
-    text = ("N equal spheres placed without overlap uniformly in a ball (volume fraction 0.05) or a flat disk "
-            "(area fraction 0.10), all under the same force; paper kernel, which for equal spheres apart is RPY; the mean "
-            "velocity at the start, over a lone sphere's. The ball's continuum result is the Hadamard-Rybczynski speed of a "
-            "drop of the suspension's own viscosity, U = (4/15) Δρ g R^2 / mu = (6/5) N a U_s / R (Hadamard 1911; Rybczynski "
-            "1911; for point particles Nitsche & Batchelor 1997); with the sphere's own speed and N - 1 neighbours the "
-            "cloud's mean is 1 + 6(N-1)a/(5R), less 6 phi for the first-order excluded volume (our derivation, not part of "
-            "the published law: the rows are labelled derived). The disk's, derived the same way "
-            "(mean 1/r of a disk 16/(3 pi R)), is 1 + 6(N-1)a/(pi R) - (19/4) phi (derivations: "
-            "powdercloud.validation.references). The figure divides both the measured speed and this finite-N result by the "
-            "pure continuum law; the ratio tends to 1 as N grows. Above N = 10^4 the products are FMM sums (fmm3dpy, "
-            "tolerance 1e-6), below direct sums (numba).")
+    text = (
+        "N equal spheres placed without overlap uniformly in a ball (volume fraction 0.05) or a flat disk "
+        "(area fraction 0.10), all under the same force; paper kernel, which for equal spheres apart is RPY; the mean "
+        "velocity at the start, over a lone sphere's. The ball's continuum result is the Hadamard-Rybczynski speed of a "
+        "drop of the suspension's own viscosity, U = (4/15) Δρ g R^2 / mu = (6/5) N a U_s / R (Hadamard 1911; Rybczynski "
+        "1911; for point particles Nitsche & Batchelor 1997); with the sphere's own speed and N - 1 neighbours the "
+        "cloud's mean is 1 + 6(N-1)a/(5R), less 6 phi for the first-order excluded volume (our derivation, not part of "
+        "the published law: the rows are labelled derived). The disk's, derived the same way "
+        "(mean 1/r of a disk 16/(3 pi R)), is 1 + 6(N-1)a/(pi R) - (19/4) phi (derivations: "
+        "powdercloud.validation.references). The figure divides both the measured speed and this finite-N result by the "
+        "pure continuum law; the ratio tends to 1 as N grows. Above N = 10^4 the products are FMM sums (fmm3dpy, "
+        "tolerance 1e-6), below direct sums (numba)."
+    )
     return Family("clouds", "Collective settling of a cloud", text, rows, curves)
 
 
@@ -189,25 +222,54 @@ def two_sphere_family() -> Family:
             ours[kernel]["along"].append(a)
             ours[kernel]["across"].append(c)
         a, c = ours["rpy"]["along"][-1], ours["rpy"]["across"][-1]
-        rows.append(_row(f"along the line of centres, r = {s:g} a: U/U_s, RPY", along, "stimson", a, 15 / (4 * s**4) / a,
-                         _near_field(15 / (4 * s**4) / a, "15/(4 s^4)"), gap=s - 2))
-        rows.append(_row(f"across it, r = {s:g} a: U/U_s (free to rotate), RPY", across, "jeffrey", c, 17 / (16 * s**6) / c,
-                         _near_field(17 / (16 * s**6) / c, "17/(16 s^6)"), gap=s - 2))
+        rows.append(
+            _row(
+                f"along the line of centres, r = {s:g} a: U/U_s, RPY",
+                along,
+                "stimson",
+                a,
+                15 / (4 * s**4) / a,
+                _near_field(15 / (4 * s**4) / a, "15/(4 s^4)"),
+                gap=s - 2,
+            )
+        )
+        rows.append(
+            _row(
+                f"across it, r = {s:g} a: U/U_s (free to rotate), RPY",
+                across,
+                "jeffrey",
+                c,
+                17 / (16 * s**6) / c,
+                _near_field(17 / (16 * s**6) / c, "17/(16 s^6)"),
+                gap=s - 2,
+            )
+        )
     same = max(abs(p - r) for d in ("along", "across") for p, r in zip(ours["paper"][d], ours["rpy"][d]))
-    rows.append(Row("paper kernel minus RPY, equal spheres, r = 2a to 10a (both directions), max |difference|", 0.0, "paper",
-                    same, same, 1e-6, status(same, 1e-6), "the mixed-precision direct sum's rounding"))
-    text = ("Two equal spheres under equal forces move with one velocity. Along their line of centres Stimson & "
-            "Jeffery's exact drag (bispherical coordinates); across it, the spheres free to rotate, Jeffrey & "
-            "Onishi's exact resistance functions (their series to order 120 with the singular terms summed), the 12 x 12 "
-            "resistance matrix inverted. The two exact results agree with each other along the line (X^A, to 1e-10 at "
-            "r >= 2.5a) and with Batchelor's far-field series. At contact the spheres cannot counter-rotate "
-            "(the couple needed diverges as ln(1/gap)), so the speed across tends to that of a pair that does not "
-            "rotate, slowly: 1.3971 at a gap of 1e-4 a, 1.3800 in the limit. RPY and the paper's tensor coincide for equal "
-            "spheres apart. A candid note on the rule: the row across at r = 2.1 a is a known limit by the lubrication "
-            "clause alone; its far-field term (0.9 %) under-predicts its error (1.4 %), and we added the clause "
-            "(gaps <= 0.1 a) after seeing this row.")
-    return Family("two_spheres", "Two spheres", text, rows,
-                  {"separations": list(SEPARATIONS), "exact": exact, "rpy": ours["rpy"]})
+    rows.append(
+        Row(
+            "paper kernel minus RPY, equal spheres, r = 2a to 10a (both directions), max |difference|",
+            0.0,
+            "paper",
+            same,
+            same,
+            1e-6,
+            status(same, 1e-6),
+            "the mixed-precision direct sum's rounding",
+        )
+    )
+    text = (
+        "Two equal spheres under equal forces move with one velocity. Along their line of centres Stimson & "
+        "Jeffery's exact drag (bispherical coordinates); across it, the spheres free to rotate, Jeffrey & "
+        "Onishi's exact resistance functions (their series to order 120 with the singular terms summed), the 12 x 12 "
+        "resistance matrix inverted. The two exact results agree with each other along the line (X^A, to 1e-10 at "
+        "r >= 2.5a) and with Batchelor's far-field series. At contact the spheres cannot counter-rotate "
+        "(the couple needed diverges as ln(1/gap)), so the speed across tends to that of a pair that does not "
+        "rotate, slowly: 1.3971 at a gap of 1e-4 a, 1.3800 in the limit. RPY and the paper's tensor coincide for equal "
+        "spheres apart. A candid note on the rule: the row across at r = 2.1 a is a known limit by the lubrication "
+        "clause alone; its far-field term (0.9 %) under-predicts its error (1.4 %), and we added the clause "
+        "(gaps <= 0.1 a) after seeing this row."
+    )
+    return Family("two_spheres", "Two spheres", text, rows, {"separations": list(SEPARATIONS), "exact": exact, "rpy": ours["rpy"]})
 
 
 # ----------------------------------------------------------------------------- one sphere near the wall
@@ -234,19 +296,41 @@ def wall_family() -> Family:
             x = 1 / (1 + g)
             why = "an RPY-level wall kernel is exact to (a/h)^3; the first term it leaves out, {}, is {:.1%} of its value here"
             kind = "identity" if kernel == "rpy-wall-lub" else "independent"  # its self terms are built from these results
-            rows.append(_row(f"parallel, gap {g:g} a: mobility, {kernel}", nearwall.oneill_parallel(1 + g), "oneill", p,
-                             45 / 256 * x**4 / p, why.format("(45/256)(a/h)^4 (Faxén)", 45 / 256 * x**4 / p), gap=g, kind=kind))
-            rows.append(_row(f"normal, gap {g:g} a: mobility, {kernel}", nearwall.brenner_normal(1 + g), "brenner", n,
-                             0.53 * x**4 / n, why.format("0.53 (a/h)^4 (Brenner's series)", 0.53 * x**4 / n), gap=g, kind=kind))
-    text = ("A lone sphere at height h = a + gap above the no-slip wall, its mobility over the free one. Normal: Brenner's "
-            "exact series. Parallel, the sphere free to rotate: O'Neill's exact translating and Dean & O'Neill's "
-            "rotating sphere, the 2 x 2 resistance inverted; it matches Faxén's series far from the wall and Goldman, Cox "
-            "& Brenner's lubrication limit near it (tests/test_validation.py). The rows of rpy-wall-lub are identity checks: "
-            "its self terms are Brenner's series (coded a second time in powdercloud.validation.nearwall) and a blend of "
-            "Goldman, Cox & Brenner's form with Faxén's series built to match O'Neill's result, so they show the coding, "
-            "not the physics; its pair terms are not checked here. The x^4 coefficient of Brenner's result, "
-            "-0.53, is read off the exact series at h = 40a. An RPY-level wall kernel (Swan & Brady 2007) keeps neither "
-            "the lubrication nor the terms beyond (a/h)^3: near the wall it is far too mobile normal to it.")
+            rows.append(
+                _row(
+                    f"parallel, gap {g:g} a: mobility, {kernel}",
+                    nearwall.oneill_parallel(1 + g),
+                    "oneill",
+                    p,
+                    45 / 256 * x**4 / p,
+                    why.format("(45/256)(a/h)^4 (Faxén)", 45 / 256 * x**4 / p),
+                    gap=g,
+                    kind=kind,
+                )
+            )
+            rows.append(
+                _row(
+                    f"normal, gap {g:g} a: mobility, {kernel}",
+                    nearwall.brenner_normal(1 + g),
+                    "brenner",
+                    n,
+                    0.53 * x**4 / n,
+                    why.format("0.53 (a/h)^4 (Brenner's series)", 0.53 * x**4 / n),
+                    gap=g,
+                    kind=kind,
+                )
+            )
+    text = (
+        "A lone sphere at height h = a + gap above the no-slip wall, its mobility over the free one. Normal: Brenner's "
+        "exact series. Parallel, the sphere free to rotate: O'Neill's exact translating and Dean & O'Neill's "
+        "rotating sphere, the 2 x 2 resistance inverted; it matches Faxén's series far from the wall and Goldman, Cox "
+        "& Brenner's lubrication limit near it (tests/test_validation.py). The rows of rpy-wall-lub are identity checks: "
+        "its self terms are Brenner's series (coded a second time in powdercloud.validation.nearwall) and a blend of "
+        "Goldman, Cox & Brenner's form with Faxén's series built to match O'Neill's result, so they show the coding, "
+        "not the physics; its pair terms are not checked here. The x^4 coefficient of Brenner's result, "
+        "-0.53, is read off the exact series at h = 40a. An RPY-level wall kernel (Swan & Brady 2007) keeps neither "
+        "the lubrication nor the terms beyond (a/h)^3: near the wall it is far too mobile normal to it."
+    )
     return Family("wall", "One sphere near the wall", text, rows, curves)
 
 
@@ -280,46 +364,108 @@ def kernel_family(configurations: int = 8) -> Family:
     pos, radii = _compressed(rng, 30, 3, -0.05)  # apart: every gap at least 0.05 a
     mp, mr = mobility_matrix(pos, radii, "paper"), mobility_matrix(pos, radii, "rpy")
     scale = float(np.abs(mr).max())
-    closed = max(float(np.abs(mp[i, :, j, :] - mr[i, :, j, :] - references.paper_minus_rpy(pos[i] - pos[j], radii[i], radii[j])).max())
-                 for i in range(30) for j in range(30) if i != j) / scale
-    rows.append(Row("unequal radii apart (N = 30, radii 0.9-1.1): paper minus RPY minus (a_j^2 - a_i^2)/(8 pi r^3)[I/3 - r̂r̂], "
-                    "max over pairs / max |M|", 0.0, "paper", closed, closed, 1e-12, status(closed, 1e-12), kind="derived"))
+    closed = (
+        max(
+            float(np.abs(mp[i, :, j, :] - mr[i, :, j, :] - references.paper_minus_rpy(pos[i] - pos[j], radii[i], radii[j])).max())
+            for i in range(30)
+            for j in range(30)
+            if i != j
+        )
+        / scale
+    )
+    rows.append(
+        Row(
+            "unequal radii apart (N = 30, radii 0.9-1.1): paper minus RPY minus (a_j^2 - a_i^2)/(8 pi r^3)[I/3 - r̂r̂], max over pairs / max |M|",
+            0.0,
+            "paper",
+            closed,
+            closed,
+            1e-12,
+            status(closed, 1e-12),
+            kind="derived",
+        )
+    )
     sym = float(np.abs(0.5 * (mp + mp.transpose(2, 3, 0, 1)) - mr).max()) / scale
-    rows.append(Row("the same: symmetric part of the paper's mobility minus RPY's / max |M| (so F.MF is RPY's)", 0.0, "zuk", sym,
-                    sym, 1e-12, status(sym, 1e-12)))
+    rows.append(
+        Row(
+            "the same: symmetric part of the paper's mobility minus RPY's / max |M| (so F.MF is RPY's)",
+            0.0,
+            "zuk",
+            sym,
+            sym,
+            1e-12,
+            status(sym, 1e-12),
+        )
+    )
     pair = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0]])  # radii 0.9 (target) and 1.1 (source) touching
     radii2 = np.array([0.9, 1.1])
     closed = references.paper_minus_rpy(pair[0] - pair[1], 0.9, 1.1)
     for axis, name in ((0, "along"), (1, "across")):
         rpy, paper = (float(mobility_matrix(pair, radii2, k)[0, axis, 1, axis]) for k in ("rpy", "paper"))
-        rows.append(_row(f"radii 0.9 (target) and 1.1 (source) touching: pair mobility {name} the line, paper vs RPY", rpy, "zuk",
-                         paper, abs(closed[axis, axis]) / rpy, "by design: Eq. 3c carries the source's radius only, an "
-                         "O(r^-3) error where RPY is exact (Batchelor 1976)"))
+        rows.append(
+            _row(
+                f"radii 0.9 (target) and 1.1 (source) touching: pair mobility {name} the line, paper vs RPY",
+                rpy,
+                "zuk",
+                paper,
+                abs(closed[axis, axis]) / rpy,
+                "by design: Eq. 3c carries the source's radius only, an O(r^-3) error where RPY is exact (Batchelor 1976)",
+            )
+        )
     for s in (1.9, 1.5, 1.0, 0.5):
         paper = float(mobility_matrix(np.array([[0.0, 0, 0], [s, 0, 0]]), np.ones(2), "paper")[0, 0, 1, 0] * 6 * math.pi)
         zuk = 1 - 6 * s / 32  # RPY's overlap branch along the line: 1 - 9s/32 + 3s/32
         continued = references.rotne_prager_pair(s)[0]  # what Eq. 3c gives, known before we compare
-        rows.append(_row(f"overlapping equal spheres, r = {s:g} a: pair mobility along the line, paper vs RPY", zuk, "zuk", paper,
-                         abs(continued / zuk - 1), "Eq. 3c is the far-field tensor continued below contact; RPY's overlap "
-                         "branch keeps the mobility positive definite"))
+        rows.append(
+            _row(
+                f"overlapping equal spheres, r = {s:g} a: pair mobility along the line, paper vs RPY",
+                zuk,
+                "zuk",
+                paper,
+                abs(continued / zuk - 1),
+                "Eq. 3c is the far-field tensor continued below contact; RPY's overlap branch keeps the mobility positive definite",
+            )
+        )
     root = float(np.real([z for z in np.roots([1, -0.75, 0, -0.5]) if abs(z.imag) < 1e-12][0]))
     for overlap, dim in ((0.1, 3), (0.5, 3), (0.5, 2), (1.0, 3)):
         configs = [_compressed(rng, 40, dim, overlap) for _ in range(configurations)]
         for kernel in ("paper", "rpy"):
             low = min(_min_eigenvalue(p, r, kernel) for p, r in configs)
             st = PASS if low > 0 else LIMIT if kernel == "paper" else FAIL
-            rows.append(Row(f"{configurations} random {dim}D packings of 40, deepest overlap {overlap:g} a: smallest eigenvalue of "
-                            f"the symmetric mobility x 6 pi a_min, {kernel}", 0.0, "zuk" if kernel == "rpy" else "paper", low, low,
-                            0.0, st, f"Eq. 3c's pair tensor loses definiteness below r = {root:.4g} a (equal spheres)" if st == LIMIT else ""))
+            rows.append(
+                Row(
+                    f"{configurations} random {dim}D packings of 40, deepest overlap {overlap:g} a: smallest eigenvalue of "
+                    f"the symmetric mobility x 6 pi a_min, {kernel}",
+                    0.0,
+                    "zuk" if kernel == "rpy" else "paper",
+                    low,
+                    low,
+                    0.0,
+                    st,
+                    f"Eq. 3c's pair tensor loses definiteness below r = {root:.4g} a (equal spheres)" if st == LIMIT else "",
+                )
+            )
     edge = _definiteness_edge()
-    rows.append(Row("two equal spheres, paper kernel: the distance r/a below which the mobility has a negative eigenvalue "
-                    "(root of s^3 - (3/4)s^2 - 1/2, where 1 = 3/(4s) + 1/(2s^3))", root, "paper", edge, edge / root - 1, 1e-6,
-                    status(edge / root - 1, 1e-6), kind="derived"))
-    text = ("The paper's Eq. 3c is RPY for equal spheres apart. It differs for unequal radii (the source's radius only: "
-            "an antisymmetric part, so its dissipation F.MF is still RPY's and it is positive wherever RPY is) and for "
-            "overlapping pairs (the far-field tensor continued below contact, where RPY has Zuk et al.'s overlap branches). "
-            "Definiteness: the symmetric part's smallest eigenvalue on random polydisperse packings moved together until "
-            "their deepest pair overlaps by the given depth (the runs stay below 0.1 a; the engine stops at 0.5 a).")
+    rows.append(
+        Row(
+            "two equal spheres, paper kernel: the distance r/a below which the mobility has a negative eigenvalue "
+            "(root of s^3 - (3/4)s^2 - 1/2, where 1 = 3/(4s) + 1/(2s^3))",
+            root,
+            "paper",
+            edge,
+            edge / root - 1,
+            1e-6,
+            status(edge / root - 1, 1e-6),
+            kind="derived",
+        )
+    )
+    text = (
+        "The paper's Eq. 3c is RPY for equal spheres apart. It differs for unequal radii (the source's radius only: "
+        "an antisymmetric part, so its dissipation F.MF is still RPY's and it is positive wherever RPY is) and for "
+        "overlapping pairs (the far-field tensor continued below contact, where RPY has Zuk et al.'s overlap branches). "
+        "Definiteness: the symmetric part's smallest eigenvalue on random polydisperse packings moved together until "
+        "their deepest pair overlaps by the given depth (the runs stay below 0.1 a; the engine stops at 0.5 a)."
+    )
     return Family("kernels", "The paper's kernel against RPY", text, rows)
 
 

@@ -100,8 +100,18 @@ def measure_ensembles(ensembles: dict[int, int], progress=None) -> list[dict[str
             backend = "fmm" if n >= FMM_FROM else "numba"
             got = [cloud_speedup(dim, n, PHI[shape], k, backend) for k in range(reps)]
             radius = (n / PHI[shape]) ** (1 / 3) if dim == 3 else math.sqrt(n / PHI[shape])
-            out.append({"shape": shape, "n": n, "phi": PHI[shape], "radius": radius, "backend": backend,
-                        "leading": got[0][1], "corrected": got[0][2], "speedups": [g[0] for g in got]})
+            out.append(
+                {
+                    "shape": shape,
+                    "n": n,
+                    "phi": PHI[shape],
+                    "radius": radius,
+                    "backend": backend,
+                    "leading": got[0][1],
+                    "corrected": got[0][2],
+                    "speedups": [g[0] for g in got],
+                }
+            )
             if progress is not None:
                 progress(f"{shape} N = {n}: {reps} seeds, mean speed-up {np.mean([g[0] for g in got]):.4g}")
     return out

@@ -69,25 +69,32 @@ def _bispherical(alpha: float, rotating: bool) -> tuple[float, float]:
     terms = _terms(alpha)
     n = np.arange(0, terms + 2, dtype=float)
     k = (n + 0.5) / np.tanh((n + 0.5) * alpha) - 1 / math.tanh(alpha)  # k_n
-    i = n[1:terms + 1]  # the rows n = 1 .. terms
-    km, k0, kp = k[:terms], k[1:terms + 1], k[2:terms + 2]  # k_{n-1}, k_n, k_{n+1}
+    i = n[1 : terms + 1]  # the rows n = 1 .. terms
+    km, k0, kp = k[:terms], k[1 : terms + 1], k[2 : terms + 2]  # k_{n-1}, k_n, k_{n+1}
     ca = (2 * i - 1) * km - (2 * i - 3) * k0
     cb = (2 * i + 5) * k0 - (2 * i + 3) * kp
     lower, diag, upper = ca * (i - 1) / (2 * i - 1), -ca * i / (2 * i + 1) - cb * (i + 1) / (2 * i + 1), cb * (i + 2) / (2 * i + 3)
     if rotating:
-        rhs = -math.sqrt(2) * np.exp(-(i + 0.5) * alpha) / ((2 * i + 1) * math.sinh(alpha)) * (
-            (2 * i + 1) ** 2 * (math.exp(alpha) / (2 * i - 1) + math.exp(-alpha) / (2 * i + 3)) / np.sinh((i + 0.5) * alpha)
-            - (2 * i - 1) / np.sinh((i - 0.5) * alpha) - (2 * i + 3) / np.sinh((i + 1.5) * alpha))
+        rhs = (
+            -math.sqrt(2)
+            * np.exp(-(i + 0.5) * alpha)
+            / ((2 * i + 1) * math.sinh(alpha))
+            * (
+                (2 * i + 1) ** 2 * (math.exp(alpha) / (2 * i - 1) + math.exp(-alpha) / (2 * i + 3)) / np.sinh((i + 0.5) * alpha)
+                - (2 * i - 1) / np.sinh((i - 0.5) * alpha)
+                - (2 * i + 3) / np.sinh((i + 1.5) * alpha)
+            )
+        )
     else:
         rhs = math.sqrt(2) * (2 / np.tanh((i + 0.5) * alpha) - 1 / np.tanh((i - 0.5) * alpha) - 1 / np.tanh((i + 1.5) * alpha))
     bands = np.zeros((3, terms))
     bands[0, 1:], bands[1], bands[2, :-1] = upper[:-1], diag, lower[1:]
     a = np.zeros(terms + 2)  # A_0 = 0, A_1..A_terms, A_{terms+1} = 0
-    a[1:terms + 1] = solve_banded((1, 1), bands, rhs)
-    m = n[:terms + 1]  # n = 0 .. terms
-    am, a0, ap = np.concatenate([[0.0], a[:terms]]), a[:terms + 1], a[1:terms + 2]  # A_{n-1}, A_n, A_{n+1}
+    a[1 : terms + 1] = solve_banded((1, 1), bands, rhs)
+    m = n[: terms + 1]  # n = 0 .. terms
+    am, a0, ap = np.concatenate([[0.0], a[:terms]]), a[: terms + 1], a[1 : terms + 2]  # A_{n-1}, A_n, A_{n+1}
     am = np.where(m >= 2, am, 0.0)
-    kn = k[:terms + 1]
+    kn = k[: terms + 1]
     e = kn * (m - 1) * m / (2 * m - 1) * am - kn * (m + 1) * (m + 2) / (2 * m + 3) * ap
     c = np.where(m >= 1, -2 * kn * ((m - 1) / (2 * m - 1) * am - a0 + (m + 2) / (2 * m + 3) * ap), 0.0)
     b = np.where(m >= 1, (m - 1) * am - (2 * m + 1) * a0 + (m + 2) * ap, 0.0)
@@ -100,8 +107,7 @@ def _bispherical(alpha: float, rotating: bool) -> tuple[float, float]:
         e = e + 2 * math.sqrt(2) * np.exp(-(m + 0.5) * alpha) / np.sinh((m + 0.5) * alpha)
     coth = 1 / math.tanh(alpha)
     ea = np.exp(-(2 * m + 1) * alpha)
-    g = np.sum((2 + ea) * (m * (m + 1) * (2 * a0 + c * coth) - (2 * m + 1 - coth) * e)
-               + (2 - ea) * (m * (m + 1) * b * coth - (2 * m + 1 - coth) * d))
+    g = np.sum((2 + ea) * (m * (m + 1) * (2 * a0 + c * coth) - (2 * m + 1 - coth) * e) + (2 - ea) * (m * (m + 1) * b * coth - (2 * m + 1 - coth) * d))
     f = float(np.sum(e + m * (m + 1) * c))
     if rotating:
         return -math.sqrt(2) / 6 * math.sinh(alpha) ** 2 * f, 4 / 9 * (1 - g * math.sinh(alpha) ** 3 / (4 * math.sqrt(2)))

@@ -46,12 +46,15 @@ class Validation:
     def summary(self) -> str:
         """One line: rows passed, known limits, failures, and the page."""
         independent = sum(r.status == checks.PASS and r.kind == "independent" for r in self.rows)
-        return (f"{len(self.rows)} rows: {self.count(checks.PASS)} pass ({independent} against independent results), "
-                f"{self.count(checks.LIMIT)} known limits, {self.count(checks.FAIL)} fail; wrote {self.page}")
+        return (
+            f"{len(self.rows)} rows: {self.count(checks.PASS)} pass ({independent} against independent results), "
+            f"{self.count(checks.LIMIT)} known limits, {self.count(checks.FAIL)} fail; wrote {self.page}"
+        )
 
 
-def validate(out: Path, *, fast: bool = False, recompute: bool = False, command: str = "powdercloud validate",
-             progress: Callable[[str], None] | None = None) -> Validation:
+def validate(
+    out: Path, *, fast: bool = False, recompute: bool = False, command: str = "powdercloud validate", progress: Callable[[str], None] | None = None
+) -> Validation:
     """Run the checks and write ``out/validation.md`` and its figures under ``out/validation/``.
 
     Parameters
@@ -78,8 +81,7 @@ def validate(out: Path, *, fast: bool = False, recompute: bool = False, command:
         raise ValueError("fast leaves the long rows out and recompute measures them again; ask for one of them")
     kept = out / LONG_RESULTS
     if not (fast or recompute or kept.is_file()):
-        raise ValueError(f"no kept long results at {kept}; measure them (powdercloud validate --recompute, minutes) "
-                         "or leave them out (--fast)")
+        raise ValueError(f"no kept long results at {kept}; measure them (powdercloud validate --recompute, minutes) or leave them out (--fast)")
     say = progress or (lambda line: None)
     say("fast checks: clouds up to N = 1000, two spheres, the wall, the paper's kernel")
     families = checks.fast_families()
@@ -112,15 +114,20 @@ def _table(rows: list[Row]) -> list[str]:
     lines = ["| compared | reference | source | kind | ours | difference | tolerance | status |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         state = f"**{r.status}**" + (f": {_cell(r.note)}" if r.note else "")
-        lines.append(f"| {_cell(r.compared)} | {_number(r.reference)} | [{r.source}](#{r.source}) | {r.kind} | {_number(r.ours)} | "
-                     f"{r.difference:+.2e} | {_number(r.tolerance)} | {state} |")
+        lines.append(
+            f"| {_cell(r.compared)} | {_number(r.reference)} | [{r.source}](#{r.source}) | {r.kind} | {_number(r.ours)} | "
+            f"{r.difference:+.2e} | {_number(r.tolerance)} | {state} |"
+        )
     return lines
 
 
 def _counts(rows: list[Row]) -> str:
     """``52 rows: 30 pass, ...`` per kind of reference."""
-    words = {"independent": "against independent results", "identity": "identity checks (two codings of one formula, or a kernel "
-             "built from its reference: they check the coding, not the physics)", "derived": "against our own derivations"}
+    words = {
+        "independent": "against independent results",
+        "identity": "identity checks (two codings of one formula, or a kernel built from its reference: they check the coding, not the physics)",
+        "derived": "against our own derivations",
+    }
     parts = []
     for kind in checks.KINDS:
         mine = [r for r in rows if r.kind == kind]
@@ -142,7 +149,8 @@ def write_page(path: Path, families: list[Family], figures: dict[str, Path], com
     lines = [
         "# Validation against the literature",
         "",
-        f"Written by `{command}`" + (" (fast checks only: the long cloud ensembles are left out)" if fast else "")
+        f"Written by `{command}`"
+        + (" (fast checks only: the long cloud ensembles are left out)" if fast else "")
         + "; do not edit by hand. `powdercloud validate --fast` runs the checks that take seconds (they run in CI, "
         "tests/test_validation.py); the long rows (clouds of 3000 to 100 000 spheres) are kept in "
         f"[{LONG_RESULTS}]({LONG_RESULTS}) and redrawn from it; `--recompute` measures them again (minutes).",

@@ -47,8 +47,7 @@ def cloud_figure(curves: dict[str, Any], path: Path) -> Path:
         n, ratio, err, _ = (np.array(v) for v in zip(*sorted(points)))
         ax.errorbar(n, ratio, yerr=err, fmt="o", color=colour, ms=4, capsize=2, label=f"{shape}: ours (mean, 3 s.e.)")
         grid = np.geomspace(n.min(), n.max(), 60)
-        law = [references.continuum_speedup(shape, k, PHI[shape]) / references.continuum_speedup(shape, k, PHI[shape], finite=False)
-               for k in grid]
+        law = [references.continuum_speedup(shape, k, PHI[shape]) / references.continuum_speedup(shape, k, PHI[shape], finite=False) for k in grid]
         ax.plot(grid, law, "-", color=colour, lw=1, label=f"{shape}: continuum with finite-N terms")
     ax.axhline(1.0, color="0.5", lw=0.8, ls=":")
     _finish(ax, "N", "speed / continuum law")
@@ -60,8 +59,10 @@ def two_sphere_figure(curves: dict[str, Any], path: Path) -> Path:
     included), far field, RPY (dots: our operator); and RPY's error."""
     s = np.concatenate([2 + np.geomspace(1e-3, 1, 30), np.linspace(3.05, 10, 25)])
     exact = {"along": [twospheres.stimson_jeffery(x) for x in s], "across": [twospheres.across_speed(x) for x in s]}
-    rpy = {"along": 1 + np.array([references.rotne_prager_pair(x)[0] for x in s]),
-           "across": 1 + np.array([references.rotne_prager_pair(x)[1] for x in s])}
+    rpy = {
+        "along": 1 + np.array([references.rotne_prager_pair(x)[0] for x in s]),
+        "across": 1 + np.array([references.rotne_prager_pair(x)[1] for x in s]),
+    }
     far = dict(zip(("along", "across"), np.array([references.batchelor_pair(x) for x in s]).T))
     fig = new_figure(8.0, 3.4)
     left, right = fig.subplots(1, 2)
@@ -84,8 +85,10 @@ def wall_figure(curves: dict[str, Any], path: Path) -> Path:
     exact = {"parallel": [nearwall.oneill_parallel(1 + g) for g in gaps], "normal": [nearwall.brenner_normal(1 + g) for g in gaps]}
     series = {"parallel": [references.faxen_parallel(1 + g) for g in gaps], "normal": [references.normal_reflections(1 + g) for g in gaps]}
     near = gaps[gaps <= 0.1]
-    lubrication = {"parallel": [_torque_free(*references.goldman_cox_brenner(g)) for g in near],
-                   "normal": [references.cox_brenner_normal(g) for g in near]}
+    lubrication = {
+        "parallel": [_torque_free(*references.goldman_cox_brenner(g)) for g in near],
+        "normal": [references.cox_brenner_normal(g) for g in near],
+    }
     fig = new_figure(8.0, 3.4)
     for ax, d in zip(fig.subplots(1, 2), ("parallel", "normal")):
         ax.plot(gaps, exact[d], "-", color="k", label="exact (O'Neill; Brenner)")
@@ -103,4 +106,3 @@ def wall_figure(curves: dict[str, Any], path: Path) -> Path:
 def _torque_free(force_t: float, coupling: float, couple_r: float) -> float:
     """The torque-free mobility of a 2 x 2 resistance (translation force, coupling, rotation couple)."""
     return 1.0 / (force_t - coupling**2 / couple_r)
-

@@ -29,19 +29,16 @@ __all__ = [
 ]
 
 SOURCES: dict[str, str] = {
-    "hadamard": "J. Hadamard, C. R. Acad. Sci. Paris 152, 1735-1738 (1911); W. Rybczynski, Bull. Int. Acad. Sci. "
-                "Cracovie A, 40-46 (1911)",
+    "hadamard": "J. Hadamard, C. R. Acad. Sci. Paris 152, 1735-1738 (1911); W. Rybczynski, Bull. Int. Acad. Sci. Cracovie A, 40-46 (1911)",
     "nitsche": "J. M. Nitsche & G. K. Batchelor, J. Fluid Mech. 340, 161-175 (1997)",
-    "derived": "derived in the docstrings of powdercloud.validation.references (mean 1/r of uniform points; "
-               "excluded volume to first order)",
+    "derived": "derived in the docstrings of powdercloud.validation.references (mean 1/r of uniform points; excluded volume to first order)",
     "rotne": "J. Rotne & S. Prager, J. Chem. Phys. 50, 4831-4837 (1969); H. Yamakawa, J. Chem. Phys. 53, 436-443 (1970)",
     "zuk": "P. J. Zuk, E. Wajnryb, K. A. Mizerski & P. Szymczak, J. Fluid Mech. 741, R5 (2014)",
     "stimson": "M. Stimson & G. B. Jeffery, Proc. R. Soc. Lond. A 111, 110-116 (1926)",
-    "jeffrey": "D. J. Jeffrey & Y. Onishi, J. Fluid Mech. 139, 261-290 (1984); corrections: A. K. Townsend, "
-               "arXiv:1802.08226 (2018)",
+    "jeffrey": "D. J. Jeffrey & Y. Onishi, J. Fluid Mech. 139, 261-290 (1984); corrections: A. K. Townsend, arXiv:1802.08226 (2018)",
     "batchelor": "G. K. Batchelor, J. Fluid Mech. 74, 1-29 (1976)",
     "faxen": "H. Faxén, dissertation, Uppsala (1921); as quoted by J. Happel & H. Brenner, Low Reynolds Number "
-             "Hydrodynamics, Prentice-Hall (1965), ch. 7",
+    "Hydrodynamics, Prentice-Hall (1965), ch. 7",
     "brenner": "H. Brenner, Chem. Eng. Sci. 16, 242-251 (1961)",
     "schaffer": "E. Schäffer, S. F. Nørrelykke & J. Howard, Langmuir 23, 3654-3665 (2007), Eq. 2",
     "oneill": "M. E. O'Neill, Mathematika 11, 67-74 (1964); W. R. Dean & M. E. O'Neill, Mathematika 10, 13-24 (1963)",

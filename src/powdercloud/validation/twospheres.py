@@ -100,18 +100,24 @@ def _coefficients(order, kind):
                 for s in range(1, q + 1):
                     if kind == 0:
                         c = binom[n + s, n]
-                        sp += c * (n * (2 * n + 1) * (2 * n * s - n - s + 2) / (2 * (n + 1) * (2 * s - 1) * (n + s))
-                                   * _at(P, s, q - s, p - n + 1)
-                                   - n * (2 * n - 1) / (2 * (n + 1)) * _at(P, s, q - s, p - n - 1)
-                                   - n * (4 * n * n - 1) / (2 * (n + 1) * (2 * s + 1)) * _at(V, s, q - s - 2, p - n + 1))
+                        sp += c * (
+                            n * (2 * n + 1) * (2 * n * s - n - s + 2) / (2 * (n + 1) * (2 * s - 1) * (n + s)) * _at(P, s, q - s, p - n + 1)
+                            - n * (2 * n - 1) / (2 * (n + 1)) * _at(P, s, q - s, p - n - 1)
+                            - n * (4 * n * n - 1) / (2 * (n + 1) * (2 * s + 1)) * _at(V, s, q - s - 2, p - n + 1)
+                        )
                         sv -= c * _at(P, s, q - s, p - n - 1)
                     else:
                         c = binom[n + s, n + 1]
-                        sp += c * ((2 * n + 1) / (2 * (n + 1)) * (3 * (n + s) - (n * s + 1) * (2 * n * s - s - n + 2))
-                                   / (s * (n + s) * (2 * s - 1)) * _at(P, s, q - s, p - n + 1)
-                                   + n * (2 * n - 1) / (2 * (n + 1)) * _at(P, s, q - s, p - n - 1)
-                                   + n * (4 * n * n - 1) / (2 * (n + 1) * (2 * s + 1)) * _at(V, s, q - s - 2, p - n + 1)
-                                   - 2 * (4 * n * n - 1) / (3 * (n + 1)) * _at(Q, s, q - s - 1, p - n + 1))
+                        sp += c * (
+                            (2 * n + 1)
+                            / (2 * (n + 1))
+                            * (3 * (n + s) - (n * s + 1) * (2 * n * s - s - n + 2))
+                            / (s * (n + s) * (2 * s - 1))
+                            * _at(P, s, q - s, p - n + 1)
+                            + n * (2 * n - 1) / (2 * (n + 1)) * _at(P, s, q - s, p - n - 1)
+                            + n * (4 * n * n - 1) / (2 * (n + 1) * (2 * s + 1)) * _at(V, s, q - s - 2, p - n + 1)
+                            - 2 * (4 * n * n - 1) / (3 * (n + 1)) * _at(Q, s, q - s - 1, p - n + 1)
+                        )
                         sv += c * _at(P, s, q - s, p - n - 1)
                         sq += c * (s / (n + 1) * _at(Q, s, q - s - 1, p - n) - 3 / (2 * n * s * (n + 1)) * _at(P, s, q - s, p - n))
                 P[n, p, q] = sp
@@ -212,10 +218,10 @@ def grand_resistance(separation: float, order: int = ORDER) -> NDArray[np.float6
     out = np.zeros((12, 12))
     for i in range(2):
         for j in range(2):
-            out[3 * i:3 * i + 3, 3 * j:3 * j + 3] = a[i, j]
-            out[3 * i:3 * i + 3, 6 + 3 * j:9 + 3 * j] = b[j, i].T  # F = A U + B~ Omega, B~_ij = B_ji^T
-            out[6 + 3 * i:9 + 3 * i, 3 * j:3 * j + 3] = b[i, j]
-            out[6 + 3 * i:9 + 3 * i, 6 + 3 * j:9 + 3 * j] = c[i, j]
+            out[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = a[i, j]
+            out[3 * i : 3 * i + 3, 6 + 3 * j : 9 + 3 * j] = b[j, i].T  # F = A U + B~ Omega, B~_ij = B_ji^T
+            out[6 + 3 * i : 9 + 3 * i, 3 * j : 3 * j + 3] = b[i, j]
+            out[6 + 3 * i : 9 + 3 * i, 6 + 3 * j : 9 + 3 * j] = c[i, j]
     return out
 
 
