@@ -40,7 +40,7 @@ def test_the_grid_equals_each_reading_alone(runs):
             alone = measure_run(trajectory_frames(traj, [r]), [r]).under(r)
             both = together.under(r)
             for name in ("front", "heads", "final_heads", "angle", "early_angle", "thickness"):
-                a, b = getattr(alone, name), getattr(both, name)
+                a, b = getattr(alone, name, None), getattr(both, name, None)
                 assert (a is None) == (b is None), name
                 if a is not None:
                     assert json.dumps(a.to_dict()) == json.dumps(b.to_dict()), (traj.config.name, r.label, name)
@@ -59,7 +59,7 @@ def test_the_records_survive_json(runs):
         for r in GRID:
             a, b = m.under(r), back.under(r)
             for name in ("front", "heads", "final_heads", "angle", "thickness"):
-                if getattr(a, name) is not None:
+                if getattr(a, name, None) is not None:
                     for key, value in getattr(a, name).to_dict().items():
                         np.testing.assert_array_equal(np.asarray(value, float), np.asarray(getattr(getattr(b, name), key), float))
 

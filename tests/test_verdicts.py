@@ -77,7 +77,7 @@ def test_resample_draws_what_bootstrap_draws_all_at_once():
     stacked = V.resample(runs, lambda x: x[:, :, 2].mean(axis=1))
     assert (stacked.value, stacked.n) == (loop.value, loop.n)
     assert stacked.low == pytest.approx(loop.low, rel=1e-12) and stacked.high == pytest.approx(loop.high, rel=1e-12)
-    a, b = V.resample(runs, lambda x: np.column_stack([x[:, :, 2].mean(axis=1), x[:, :, 2].max(axis=1)]))
+    a, b = V.resample_many(runs, lambda x: np.column_stack([x[:, :, 2].mean(axis=1), x[:, :, 2].max(axis=1)]))
     assert (a.low, a.high) == (stacked.low, stacked.high) and b.value == runs[:, 2].max()
     one = V.resample(runs[:1], lambda x: x[:, :, 0].mean(axis=1))
     assert not one.finite and one.value == runs[0, 0]

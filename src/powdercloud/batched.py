@@ -33,7 +33,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .forces import gravity_forces, spring
-from .integrators import MAX_OVERLAP, ExplicitEuler, Integrator, SimulationError
+from .integrators import MAX_OVERLAP, ExplicitEuler, SimulationError
+from .integrators.base import StepCounters
 from .method import Method
 from .mobility.jaxback import default_tile, pair_velocities, require_jax
 from .params import PhysicalParams
@@ -121,21 +122,11 @@ def _programs(h: float, steps: int, kernel: str, wall: bool, tile: int) -> tuple
     return evaluate, advance
 
 
-class EulerCounters:
+class EulerCounters(StepCounters):
     """A replica's integrator counters, what a run's recorder reads of an integrator: steps, stages (one
     a step), far-field evaluations (one a step, and one at t = 0) and :attr:`peak_overlap`, the
-    largest overlap of the last frame interval [a_p]."""
-
-    def __init__(self) -> None:
-        self.n_far = 0.0
-        self.n_steps = 0
-        self.n_stages = 0
-        self.peak_overlap = 0.0
-
-    # the counters, and their form in a checkpoint, are the CPU engine's own
-    counters = Integrator.counters
-    state = Integrator.state
-    restore = Integrator.restore
+    largest overlap of the last frame interval [a_p]; they, and their form in a checkpoint, are the
+    CPU engine's own (:class:`~powdercloud.integrators.base.StepCounters`)."""
 
 
 class Replica:
@@ -297,7 +288,7 @@ class ReplicaBatch:
         jnp = require_jax().numpy
         n_frames = math.floor(t_end / self.interval + 1e-9)
         live = [k for k, r in enumerate(self.replicas) if r is not None]
-        source = [self.replicas[live[0]] if r is None else r for r in self.replicas]
+        source = [self._slot(live[0]) if r is None else r for r in self.replicas]  # an empty slot computes a copy of the first
         x = np.stack([r.positions for r in source])
         radii = jnp.asarray(np.stack([r.config.radii for r in source]))
         gravity = jnp.asarray(np.stack([gravity_forces(r.config.radii, r.params.gamma, r.config.plane, r.params.theta) for r in source]))
@@ -312,13 +303,20 @@ class ReplicaBatch:
             if progress is not None:
                 progress(0.0)
         state = (jnp.asarray(x), jnp.asarray(v), jnp.asarray(ov))
-        while active := [k for k in live if k not in self.failed and self._frame_of(self.replicas[k]) < n_frames]:
+        while active := [k for k in live if k not in self.failed and self._frame_of(self._slot(k)) < n_frames]:
             *state, peak = self._advance(*state, radii, gravity)
             arrays = [np.asarray(a) for a in (*state, peak)]
             for k in active:
                 self._land(k, tuple(a[k] for a in arrays), self.steps, self.steps, writers[k], failed)
             if progress is not None:
-                progress(max(self.replicas[k].time for k in active))
+                progress(max(self._slot(k).time for k in active))
+
+    def _slot(self, k: int) -> Replica:
+        """The replica in slot ``k`` (one that holds one)."""
+        r = self.replicas[k]
+        if r is None:
+            raise ValueError(f"slot {k} of the batch is empty")
+        return r
 
     def _frame_of(self, replica: Replica) -> int:
         return round(replica.time / self.interval)
@@ -329,7 +327,7 @@ class ReplicaBatch:
         """Take a replica to its next frame (positions, velocities, overlap, peak overlap after ``steps``
         steps and ``evaluations`` far-field evaluations) and hand the frame to its writers, or stop it
         if it became unphysical."""
-        r = self.replicas[slot]
+        r = self._slot(slot)
         x, v, overlap, peak = arrays
         time = (self._frame_of(r) + (steps > 0)) * self.interval  # exact multiples, as the CPU engine's
         problem = None

@@ -267,7 +267,10 @@ class ExternalForces:
         r_m, a_m, t_s = self._si(positions, radii, time)
         mask = np.zeros(len(positions), dtype=bool)
         for k in which:
-            hit = np.asarray(self.forces[k].touching(r_m.copy(), a_m.copy(), t_s, self._bound[k]))
+            touching = self.forces[k].touching
+            if touching is None:
+                raise ForceError(f"force {self.forces[k].path} is stiff but says no touching particles")
+            hit = np.asarray(touching(r_m.copy(), a_m.copy(), t_s, self._bound[k]))
             if hit.shape != mask.shape:
                 raise ForceError(f"the touching mask of force {self.forces[k].path} has shape {hit.shape}; it must be (N,) = {mask.shape}")
             mask |= hit.astype(bool)

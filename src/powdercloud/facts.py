@@ -175,6 +175,32 @@ class Reported:
             return self.value.get(float(a_p_mm))
         return self.value
 
+    def number(self, a_p_mm: float | None = None) -> float:
+        """The value as one number (that of ``a_p_mm`` [mm] where the paper gives one per radius).
+
+        Raises
+        ------
+        ValueError
+            If it is a pair or the paper gives none for that radius.
+        """
+        v = self.at(a_p_mm) if a_p_mm is not None else self.value
+        if isinstance(v, (int, float)):
+            return float(v)
+        raise ValueError(f"the paper's {self.words!r} is not one number here ({v!r})")
+
+    def pair(self, a_p_mm: float | None = None) -> tuple[float, float]:
+        """The value as a pair: (low, high) of a range, (mean, std) of a mean ± std.
+
+        Raises
+        ------
+        ValueError
+            If it is one number or the paper gives none for that radius.
+        """
+        v = self.at(a_p_mm) if a_p_mm is not None else self.value
+        if isinstance(v, tuple) and len(v) == 2:
+            return float(v[0]), float(v[1])
+        raise ValueError(f"the paper's {self.words!r} is not a pair here ({v!r})")
+
 
 REPORTED: Mapping[str, Reported] = {
     "gamma": Reported(

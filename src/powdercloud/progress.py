@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable, Iterator, Sized
 from typing import TypeVar
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeRemainingColumn
 
 __all__ = ["RunProgress", "TimeLeft", "format_duration", "track"]
 
@@ -121,7 +121,7 @@ class RunProgress:
         self.clock = clock
         self.left = TimeLeft(t_end_ms, clock=clock)
         self._bar: Progress | None = None
-        self._task = None
+        self._task: TaskID | None = None
         self._next_log = 0.0
         self._last = (clock(), 0)
         self._rate = 0.0
@@ -143,7 +143,13 @@ class RunProgress:
         )
         self._bar.start()
         self._task = self._bar.add_task(
-            "run", total=self.t_end_ms, completed=t_ms, t=t_ms, t_end=self.t_end_ms, rate=0.0, left="estimating the time left"
+            "run",
+            total=self.t_end_ms,
+            completed=t_ms,  # type: ignore[arg-type]  # rich takes a float, its stub says int
+            t=t_ms,
+            t_end=self.t_end_ms,
+            rate=0.0,
+            left="estimating the time left",
         )
         return self
 
@@ -170,7 +176,7 @@ class RunProgress:
             return
         rate = self.steps_per_second(step)
         left = self.left_text(self.left.frame(t_ms))
-        if self._bar is not None:
+        if self._bar is not None and self._task is not None:
             self._bar.update(self._task, completed=min(t_ms, self.t_end_ms), t=t_ms, rate=rate, left=left)
             return
         frac = t_ms / self.t_end_ms if self.t_end_ms else 1.0

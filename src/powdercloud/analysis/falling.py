@@ -29,6 +29,7 @@ initial cloud radius [a_p].  The rules (docs/model.md, "The falling cloud"):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -182,7 +183,7 @@ def cloud_shape(positions: ArrayLike, radius0: float) -> CloudShape:
     return CloudShape(cloud.mean(axis=0), 1.0 - len(cloud) / n, major, aspect, share / _BALL_AXIS_SHARE)
 
 
-def falling_series(times: ArrayLike, positions: ArrayLike, radius0: float, v_s: float) -> dict[str, NDArray[np.float64]]:
+def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: float, v_s: float) -> dict[str, NDArray[np.float64]]:
     """The cloud's measurements at every frame.
 
     Parameters

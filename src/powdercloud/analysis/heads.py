@@ -487,10 +487,10 @@ def find_heads_grid(
             crit = relative_criterion(values, parts if s.aggregation == "parts" else np.zeros_like(parts), fraction)
             criteria[key] = (crit, group_components(crit, pairs))
         crit, groups = criteria[key]
-        key = (*key, float(s.merge_distance))
-        if key not in candidates:
-            candidates[key] = merge_close_groups(pos, groups, parts, s.merge_distance)
-        cand = candidates[key]
+        merged = (*key, float(s.merge_distance))
+        if merged not in candidates:
+            candidates[merged] = merge_close_groups(pos, groups, parts, s.merge_distance)
+        cand = candidates[merged]
         n_cand = int(cand.max()) + 1 if len(cand) and cand.max() >= 0 else 0
         size = np.bincount(cand[cand >= 0], minlength=n_cand)
         small = size < s.min_size

@@ -43,7 +43,8 @@ def as_index(sel: ArrayLike, n: int) -> NDArray[np.int64]:
     return np.asarray(a, dtype=np.int64).ravel()
 
 
-def bins(y: NDArray[np.float64], origin: float, width: float) -> NDArray[np.int64]:
+def bins(y: NDArray[np.float64], origin: float | NDArray[np.float64], width: float) -> NDArray[np.int64]:
+    """The lateral bin of each y, counted from ``origin`` (one, or each point's own) in bins of ``width``."""
     return np.floor((y - origin) / width).astype(np.int64)
 
 

@@ -16,6 +16,7 @@ Rules (docs/model.md):
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,7 +73,7 @@ def mean_std(values: ArrayLike, ddof: int = 1) -> tuple[NDArray[np.float64], NDA
     return mean, std, count.astype(np.int64)
 
 
-def common_grid(times_list: list[ArrayLike]) -> NDArray[np.float64]:
+def common_grid(times_list: Sequence[ArrayLike]) -> NDArray[np.float64]:
     """The first replica's times within the span all replicas cover."""
     if not times_list:
         raise ValueError("need at least one replica")

@@ -90,7 +90,7 @@ def trajectory_frames(traj, readings: Sequence[Readings] = (DEFAULT,)) -> series
     """A Trajectory's frames for :func:`~.series.measure_run`, with the forefronts ``readings`` need."""
     times, pos, _, radii = _frame_arrays(traj)
     t_red = np.array([f.time for f in traj.frames], dtype=np.float64)
-    fronts = {r.front: forefronts(pos, radii, traj.config.plane, r) for r in readings}
+    fronts: dict[str, np.ndarray] = {r.front: forefronts(pos, radii, traj.config.plane, r) for r in readings}
     return series.FrameSet(times, dict(enumerate(pos)), radii, traj.config.plane, fronts, (t_red, 1.0, traj.params.v_s_dimensionless))
 
 
@@ -102,7 +102,7 @@ def measures_dict(m: series.RunMeasures) -> dict:
     if not len(m.sample_times):
         return out
     out["samples"] = {"times": m.sample_times, "frames": m.sample_frames}
-    if m.heads is not None and m.final_heads is not None:
+    if isinstance(m, series.SlopeMeasures):
         h = m.heads
         out["heads"] = {
             "count": h.count.astype(float),
@@ -114,7 +114,7 @@ def measures_dict(m: series.RunMeasures) -> dict:
         }
         f = m.final_heads
         out["final_heads"] = {"count": f.count, "w_h": f.w_h, "l_h": f.l_h, "n_particles": f.n_particles}
-    if m.angle is not None and m.thickness is not None:
+    if isinstance(m, series.SectionMeasures):
         out["angle"] = {"times": m.angle.times, "phi_f": m.angle.phi_f, "chain_length": m.angle.chain_length}
         out["thickness"] = {"head": m.thickness.head, "tail": m.thickness.tail, "ratio": m.thickness.ratio}
     return out

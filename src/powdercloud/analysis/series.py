@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +36,8 @@ __all__ = [
     "AngleSeries",
     "ThicknessSeries",
     "RunMeasures",
+    "SlopeMeasures",
+    "SectionMeasures",
     "RunMeasurements",
     "FrameSet",
     "measure_run",
@@ -59,19 +61,20 @@ def _array(values: Any, dtype: Any = np.float64) -> NDArray:
 class _Record:
     """A record of arrays: to and from JSON-ready dicts (the cache and analysis.json)."""
 
+    INTS: ClassVar[tuple[str, ...]] = ()
+    """The fields that are arrays of integers (the other arrays are of floats)."""
+
     def to_dict(self) -> dict[str, Any]:
-        return {
-            f.name: (getattr(self, f.name).tolist() if isinstance(getattr(self, f.name), np.ndarray) else getattr(self, f.name)) for f in fields(self)
-        }
+        return {f.name: (v.tolist() if isinstance(v := getattr(self, f.name), np.ndarray) else v) for f in fields(self)}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]):
-        kinds = {f.name: f.metadata.get("dtype") for f in fields(cls)}
-        return cls(**{k: (_array([np.nan if v is None else v for v in data[k]], kinds[k]) if kinds[k] is not None else data[k]) for k in kinds})
+    def from_dict(cls, data: Mapping[str, Any]) -> Any:
+        def value(name: str, v: Any) -> Any:
+            if not isinstance(v, list):
+                return v
+            return _array([np.nan if x is None else x for x in v], np.int64 if name in cls.INTS else np.float64)
 
-
-def _arr(dtype: Any = np.float64) -> Any:
-    return field(metadata={"dtype": dtype})
+        return cls(**{f.name: value(f.name, data[f.name]) for f in fields(cls)})
 
 
 @dataclass(frozen=True)
@@ -90,9 +93,9 @@ class FrontSeries(_Record):
         The difference's half-width [frames].
     """
 
-    times: NDArray[np.float64] = _arr()
-    x_front: NDArray[np.float64] = _arr()
-    v_f_over_v_s: NDArray[np.float64] = _arr()
+    times: NDArray[np.float64]
+    x_front: NDArray[np.float64]
+    v_f_over_v_s: NDArray[np.float64]
     half_window: int
 
 
@@ -110,11 +113,13 @@ class HeadSeries(_Record):
         Width, layer thickness [a_p] and w_h / l_h of the largest head (NaN with no head).
     """
 
-    count: NDArray[np.int64] = _arr(np.int64)
-    n_head_particles: NDArray[np.int64] = _arr(np.int64)
-    w_h: NDArray[np.float64] = _arr()
-    l_h: NDArray[np.float64] = _arr()
-    aspect: NDArray[np.float64] = _arr()
+    count: NDArray[np.int64]
+    n_head_particles: NDArray[np.int64]
+    w_h: NDArray[np.float64]
+    l_h: NDArray[np.float64]
+    aspect: NDArray[np.float64]
+
+    INTS: ClassVar[tuple[str, ...]] = ("count", "n_head_particles")
 
 
 @dataclass(frozen=True)
@@ -130,9 +135,11 @@ class FinalHeads(_Record):
     """
 
     count: int
-    w_h: NDArray[np.float64] = _arr()
-    l_h: NDArray[np.float64] = _arr()
-    n_particles: NDArray[np.int64] = _arr(np.int64)
+    w_h: NDArray[np.float64]
+    l_h: NDArray[np.float64]
+    n_particles: NDArray[np.int64]
+
+    INTS: ClassVar[tuple[str, ...]] = ("n_particles",)
 
 
 @dataclass(frozen=True)
@@ -149,23 +156,25 @@ class AngleSeries(_Record):
         Particles in the surface chain.
     """
 
-    times: NDArray[np.float64] = _arr()
-    phi_f: NDArray[np.float64] = _arr()
-    chain_length: NDArray[np.int64] = _arr(np.int64)
+    times: NDArray[np.float64]
+    phi_f: NDArray[np.float64]
+    chain_length: NDArray[np.int64]
+
+    INTS: ClassVar[tuple[str, ...]] = ("chain_length",)
 
 
 @dataclass(frozen=True)
 class ThicknessSeries(_Record):
     """Head and tail thickness at the sample times (§3.3) [a_p], and their ratio."""
 
-    head: NDArray[np.float64] = _arr()
-    tail: NDArray[np.float64] = _arr()
-    ratio: NDArray[np.float64] = _arr()
+    head: NDArray[np.float64]
+    tail: NDArray[np.float64]
+    ratio: NDArray[np.float64]
 
 
 @dataclass(frozen=True)
 class RunMeasures:
-    """One run measured under one reading.
+    """One run measured under one reading: what every plane has.
 
     Attributes
     ----------
@@ -175,25 +184,47 @@ class RunMeasures:
         The sample times k t_end / S, k = 1..S [s].
     sample_frames : ndarray of int, shape (S,)
         The frames nearest to them.
-    heads, final_heads : HeadSeries, FinalHeads or None
-        In the plane of the slope.
-    angle : AngleSeries or None
-        In the cross-section, at t = 0 and the sample times.
-    early_angle : AngleSeries or None
-        In the cross-section, at the frames in (0, EARLY_FRACTION t_end] the run keeps.
-    thickness : ThicknessSeries or None
-        In the cross-section, at the sample times.
     """
 
     readings: Readings
     front: FrontSeries
     sample_times: NDArray[np.float64]
     sample_frames: NDArray[np.int64]
-    heads: HeadSeries | None = None
-    final_heads: FinalHeads | None = None
-    angle: AngleSeries | None = None
-    early_angle: AngleSeries | None = None
-    thickness: ThicknessSeries | None = None
+
+
+@dataclass(frozen=True)
+class SlopeMeasures(RunMeasures):
+    """A run in the plane of the slope under one reading: also its heads.
+
+    Attributes
+    ----------
+    heads : HeadSeries
+        At the sample times.
+    final_heads : FinalHeads
+        At the last frame.
+    """
+
+    heads: HeadSeries
+    final_heads: FinalHeads
+
+
+@dataclass(frozen=True)
+class SectionMeasures(RunMeasures):
+    """A run in the cross-section under one reading: also its frontal angle and thickness.
+
+    Attributes
+    ----------
+    angle : AngleSeries
+        At t = 0 and the sample times.
+    early_angle : AngleSeries
+        At the frames in (0, EARLY_FRACTION t_end] the run keeps.
+    thickness : ThicknessSeries
+        At the sample times.
+    """
+
+    angle: AngleSeries
+    early_angle: AngleSeries
+    thickness: ThicknessSeries
 
 
 @dataclass(frozen=True)
@@ -222,7 +253,8 @@ class RunMeasurements:
     thickness: ThicknessSeries | None = None
 
     def under(self, readings: Readings = DEFAULT) -> RunMeasures:
-        """The run under ``readings``.
+        """The run under ``readings``: a :class:`SlopeMeasures` in the plane of the slope, a
+        :class:`SectionMeasures` in the cross-section, else a :class:`RunMeasures`.
 
         Raises
         ------
@@ -237,9 +269,13 @@ class RunMeasurements:
             return store[key]
 
         front_ = pick(self.fronts, SPEED_OPTIONS)
-        heads_, final = pick(self.heads, HEAD_KEYS) if self.heads else (None, None)
-        angle, early = pick(self.angles, ("chain",)) if self.angles else (None, None)
-        return RunMeasures(readings, front_, self.sample_times, self.sample_frames, heads_, final, angle, early, self.thickness)
+        if self.heads:
+            heads_, final = pick(self.heads, HEAD_KEYS)
+            return SlopeMeasures(readings, front_, self.sample_times, self.sample_frames, heads_, final)
+        if self.angles and self.thickness is not None:
+            angle, early = pick(self.angles, ("chain",))
+            return SectionMeasures(readings, front_, self.sample_times, self.sample_frames, angle, early, self.thickness)
+        return RunMeasures(readings, front_, self.sample_times, self.sample_frames)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (the measurement cache): every record under its readings' changed options."""
@@ -352,7 +388,7 @@ def _head_measures(frames: FrameSet, sample_frames: NDArray[np.int64], keys: Seq
         final = FinalHeads(
             det.n_heads, _array([w for w, _ in sized]), _array([l_ for _, l_ in sized]), _array([s.n_particles for s in shapes], np.int64)
         )
-        out[key] = (HeadSeries(*(_array(rows[f.name], f.metadata["dtype"]) for f in fields(HeadSeries))), final)
+        out[key] = (HeadSeries(**{k: _array(v, np.int64 if k in HeadSeries.INTS else np.float64) for k, v in rows.items()}), final)
     return out
 
 

@@ -48,6 +48,7 @@ __all__ = [
     "SCHEMES",
     "bootstrap",
     "resample",
+    "resample_many",
     "near",
     "at_least",
     "at_most",
@@ -145,41 +146,41 @@ def bootstrap(replicas: Sequence[T], statistic: Callable[[Sequence[T]], float], 
     return _estimate(value, values, len(items))
 
 
-def resample(
+def resample_many(
     values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], draws: int = DRAWS, seed: int = 0, scheme: str = "bootstrap"
-) -> Estimate | tuple[Estimate, ...]:
-    """:func:`bootstrap` of replicas stacked in one array, every draw at once.
+) -> tuple[Estimate, ...]:
+    """:func:`bootstrap` of replicas stacked in one array, every draw at once, for k statistics of the
+    same draws.
 
     Parameters
     ----------
     values : ndarray, shape (R, ...)
         One row per replica (pad ragged rows with NaN).
     statistic : callable
-        Maps an array of draws, shape (D, R', ...), to D numbers, or to shape (D, k) for k statistics
-        of the same draws (NaN draws are left out); applied to ``values[None]`` for the value of all
-        the replicas.
+        Maps an array of draws, shape (D, R', ...), to an array of shape (D, k), or (D,) for one
+        statistic (NaN draws are left out); applied to ``values[None]`` for the value of all the replicas.
     draws, seed : int
         As for :func:`bootstrap`; the bootstrap's draws are the same as there, so both give the same
         interval for the same statistic.
     scheme : {"bootstrap", "half"}
         :data:`SCHEMES`.
-
-    Returns
-    -------
-    Estimate, or a tuple of k Estimates
     """
     x = np.asarray(values, dtype=np.float64)
     n = len(x)
     with warnings.catch_warnings():  # all-NaN slices of a draw: NaN, left out
         warnings.simplefilter("ignore", RuntimeWarning)
-        value = np.asarray(statistic(x[None]), dtype=np.float64)
-        drawn = np.asarray(statistic(x[_picks(n, draws, seed, scheme)]), dtype=np.float64) if n >= 2 else np.full((0, *value.shape[1:]), np.nan)
-    if value.ndim == 1:
-        return _estimate(float(value[0]), drawn, n) if n >= 2 else Estimate(float(value[0]), math.nan, math.nan, n)
-    return tuple(
-        _estimate(float(value[0, j]), drawn[:, j], n) if n >= 2 else Estimate(float(value[0, j]), math.nan, math.nan, n)
-        for j in range(value.shape[1])
-    )
+        value = np.asarray(statistic(x[None]), dtype=np.float64).reshape(1, -1)
+        if n < 2:
+            return tuple(Estimate(float(v), math.nan, math.nan, n) for v in value[0])
+        drawn = np.asarray(statistic(x[_picks(n, draws, seed, scheme)]), dtype=np.float64).reshape(draws, -1)
+    return tuple(_estimate(float(value[0, j]), drawn[:, j], n) for j in range(value.shape[1]))
+
+
+def resample(
+    values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], draws: int = DRAWS, seed: int = 0, scheme: str = "bootstrap"
+) -> Estimate:
+    """:func:`resample_many` of one statistic (``statistic`` maps the draws, shape (D, R', ...), to D numbers)."""
+    return resample_many(values, statistic, draws, seed, scheme)[0]
 
 
 def _interval(est: Estimate) -> tuple[float, float] | None:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import facts
 from ..analysis.readings import DEFAULT, Readings
-from ..analysis.series import FrameSet, RunMeasurements, RunMeasures, measure_run
+from ..analysis.series import FrameSet, RunMeasurements, RunMeasures, SectionMeasures, SlopeMeasures, measure_run
 from ..integrators import DEFAULT_INTEGRATOR
 from .summary import RunSummary
 
@@ -118,6 +118,34 @@ class Case:
         if len(self.measures) != len(self.summaries):
             raise RuntimeError(f"case {self.name} has not been measured; call measure_cases first")
         return [m.under(readings) for m in self.measures]
+
+    def slope_measured(self, readings: Readings = DEFAULT) -> list[SlopeMeasures]:
+        """:meth:`measured` of a case in the plane of the slope (with its heads).
+
+        Raises
+        ------
+        ValueError
+            If the case is not in the plane of the slope.
+        """
+        runs = self.measured(readings)
+        slope = [r for r in runs if isinstance(r, SlopeMeasures)]
+        if len(slope) != len(runs):
+            raise ValueError(f"case {self.name} is not in the plane of the slope: it has no heads")
+        return slope
+
+    def section_measured(self, readings: Readings = DEFAULT) -> list[SectionMeasures]:
+        """:meth:`measured` of a case in the cross-section (with its frontal angle and thickness).
+
+        Raises
+        ------
+        ValueError
+            If the case is not in the cross-section.
+        """
+        runs = self.measured(readings)
+        section = [r for r in runs if isinstance(r, SectionMeasures)]
+        if len(section) != len(runs):
+            raise ValueError(f"case {self.name} is not in the cross-section: it has no frontal angle")
+        return section
 
     def subset(self, keep: Callable[[int], bool]) -> Case:
         """The replicas whose index passes ``keep`` (the discovery or the confirmation set), measured as here."""

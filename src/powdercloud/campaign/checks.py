@@ -47,7 +47,7 @@ def checks(cases: dict[str, Case]) -> list[Check]:
         if c.paper and c.setup == "circle":
             gamma = c.summaries[0].params.gamma
             paper = facts.REPORTED["gamma"].at(c.a_p_mm)
-            if paper is not None:
+            if isinstance(paper, float):
                 out.append(
                     Check(
                         f"gamma-{c.a_p_mm:g}",
@@ -71,7 +71,7 @@ def checks(cases: dict[str, Case]) -> list[Check]:
             )
     rect = [c for c in cases.values() if c.paper and c.setup == "rectangle"]
     if len(rect) >= 2:
-        means = {c.a_p_mm: float(np.nanmean(np.concatenate([r.final_heads.w_h for r in c.measured()]))) for c in rect}
+        means = {c.a_p_mm: float(np.nanmean(np.concatenate([r.final_heads.w_h for r in c.slope_measured()]))) for c in rect}
         spread = float(np.ptp(list(means.values())) / np.mean(list(means.values())))
         out.append(
             Check(

@@ -40,7 +40,7 @@ import numpy as np
 from .. import facts
 from ..analysis import verdicts as V
 from ..analysis.readings import DEFAULT, HEAD_OPTIONS, Readings, combinations
-from ..analysis.series import RunMeasures
+from ..analysis.series import RunMeasures, SectionMeasures
 from ..analysis.stats import lilliefors_critical, pooled_normality
 from .cases import Case
 
@@ -270,6 +270,10 @@ def _est(values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], sche
     return V.resample(values, _quiet(statistic), scheme=scheme)
 
 
+def _est_many(values: np.ndarray, statistic: Callable[[np.ndarray], np.ndarray], scheme: str = "bootstrap") -> tuple[V.Estimate, ...]:
+    return V.resample_many(values, _quiet(statistic), scheme=scheme)
+
+
 def _late(values: np.ndarray, times: np.ndarray, after: float = 0.25) -> np.ndarray:
     return values[..., times >= after * times[-1]]
 
@@ -287,7 +291,7 @@ def _speeds(case: Case, readings: Readings) -> tuple[np.ndarray, list[RunMeasure
 
 
 def _speed_range(paper_key: str) -> Callable[[Case, Readings], Outcome]:
-    lo, hi = facts.REPORTED[paper_key].value
+    lo, hi = facts.REPORTED[paper_key].pair()
 
     def measure(case: Case, readings: Readings) -> Outcome:
         v, _ = _speeds(case, readings)
@@ -340,17 +344,17 @@ def _spread(after: float, bound: float) -> Callable[[Case, Readings], Outcome]:
 
 
 def _one_head(case: Case, readings: Readings) -> Outcome:
-    share = _est(np.array([np.mean(r.heads.count == 1) for r in _runs(case, readings)]), _mean)
+    share = _est(np.array([np.mean(r.heads.count == 1) for r in case.slope_measured(readings)]), _mean)
     return Outcome(f"one head at {share.text()} of the samples", (Test("share", share, "at least", 1.0, ONE_HEAD_TOLERANCE),))
 
 
 def _aspect(case: Case, readings: Readings) -> Outcome:
-    runs = _runs(case, readings)
+    runs = case.slope_measured(readings)
     per = np.array(
         [np.nanmean(_late(r.heads.aspect, r.sample_times)) if np.isfinite(_late(r.heads.aspect, r.sample_times)).any() else np.nan for r in runs]
     )
     slopes = np.array([_slope(r.sample_times / r.sample_times[-1], r.heads.aspect[None])[0] for r in runs])
-    wl = facts.REPORTED["circle_w_h_over_l_h"].value
+    wl = facts.REPORTED["circle_w_h_over_l_h"].number()
     e = _est(per, _mean)
     drift = _est(slopes, lambda x: 0.75 * _mean(x))
     return Outcome(
@@ -360,7 +364,7 @@ def _aspect(case: Case, readings: Readings) -> Outcome:
 
 
 def _shrinks(case: Case, readings: Readings) -> Outcome:
-    runs = _runs(case, readings)
+    runs = case.slope_measured(readings)
     t = runs[0].sample_times * 1e3
     half = len(t) // 2
     w, l_ = _stack([r.heads.w_h for r in runs]), _stack([r.heads.l_h for r in runs])
@@ -374,13 +378,13 @@ def _shrinks(case: Case, readings: Readings) -> Outcome:
 
 
 def _head_count(case: Case, readings: Readings) -> Outcome:
-    pm, _ = facts.REPORTED["rectangle_head_count"].at(case.a_p_mm) or (math.nan, math.nan)
-    e = _est(np.array([float(r.final_heads.count) for r in _runs(case, readings)]), _mean)
+    pm, _ = facts.REPORTED["rectangle_head_count"].pair(case.a_p_mm)
+    e = _est(np.array([float(r.final_heads.count) for r in case.slope_measured(readings)]), _mean)
     return Outcome(f"{e.text()} heads", (Test("count", e, "near", pm, QUOTED_TOLERANCE * pm),))
 
 
 def _gaussian(case: Case, readings: Readings) -> Outcome:
-    widths = [r.final_heads.w_h[np.isfinite(r.final_heads.w_h)] for r in _runs(case, readings)]
+    widths = [r.final_heads.w_h[np.isfinite(r.final_heads.w_h)] for r in case.slope_measured(readings)]
     sizes = np.array([len(w) for w in widths], dtype=np.float64)
 
     def normality(picked: np.ndarray) -> np.ndarray:  # (D, R', 1) replica indices -> (D, 2)
@@ -391,7 +395,7 @@ def _gaussian(case: Case, readings: Readings) -> Outcome:
         out[:, 1] /= lilliefors_critical(m @ sizes, GAUSS_LEVEL)  # the distance over the critical value at the pool's size
         return out
 
-    skew, ratio = _est(np.arange(len(widths), dtype=np.float64)[:, None], normality, scheme="half")
+    skew, ratio = _est_many(np.arange(len(widths), dtype=np.float64)[:, None], normality, scheme="half")
     n = int(sizes.sum())
     return Outcome(
         f"skewness {skew.text()}, distance to the fitted Gaussian over Lilliefors' 5 % value {ratio.text()} ({n} heads)",
@@ -402,20 +406,20 @@ def _gaussian(case: Case, readings: Readings) -> Outcome:
 # ----------------------------------------------------------------------------- the cross-section
 
 
-def _angles(case: Case, readings: Readings) -> tuple[np.ndarray, list[RunMeasures]]:
-    runs = _runs(case, readings)
+def _angles(case: Case, readings: Readings) -> tuple[np.ndarray, list[SectionMeasures]]:
+    runs = case.section_measured(readings)
     return _stack([r.angle.phi_f for r in runs]), runs
 
 
 def _phi_start(case: Case, readings: Readings) -> Outcome:
-    p0 = facts.REPORTED["triangle_phi_f_start_deg"].value
+    p0 = facts.REPORTED["triangle_phi_f_start_deg"].number()
     a, _ = _angles(case, readings)
     e = _est(a[:, 0], _mean)
     return Outcome(f"{e.text()}°", (Test("phi_0", e, "near", p0, QUOTED_TOLERANCE * p0),))
 
 
 def _phi_start_median(case: Case, readings: Readings) -> Outcome:
-    p0 = facts.REPORTED["triangle_phi_f_start_deg"].value
+    p0 = facts.REPORTED["triangle_phi_f_start_deg"].number()
     a, runs = _angles(case, readings)
     single = np.mean([r.angle.chain_length[0] <= 1 for r in runs])
     e = _est(a[:, 0], _quiet(lambda x: np.nanmedian(x, axis=1)))
@@ -426,7 +430,7 @@ def _phi_start_median(case: Case, readings: Readings) -> Outcome:
 
 
 def _phi_end(case: Case, readings: Readings) -> Outcome:
-    p1 = facts.REPORTED["triangle_phi_f_end_deg"].value
+    p1 = facts.REPORTED["triangle_phi_f_end_deg"].number()
     a, _ = _angles(case, readings)
     late = _est(a, lambda x: np.nanmean(_mean(x)[:, -4:], axis=1))
     approach = _est(a, lambda x: np.nanmean(_mean(x)[:, -4:], axis=1) - _mean(x)[:, 0])
@@ -445,8 +449,8 @@ def _phi_spread(case: Case, readings: Readings) -> Outcome:
 
 
 def _head_tail(case: Case, readings: Readings) -> Outcome:
-    least = facts.REPORTED["triangle_thickness_ratio"].value
-    per = np.array([np.nanmean(_late(r.thickness.ratio, r.sample_times)) for r in _runs(case, readings)])
+    least = facts.REPORTED["triangle_thickness_ratio"].number()
+    per = np.array([np.nanmean(_late(r.thickness.ratio, r.sample_times)) for r in case.section_measured(readings)])
     e = _est(per, _mean)
     return Outcome(f"head / tail thickness {e.text()} after the first quarter", (Test("ratio", e, "more", least),))
 
@@ -640,7 +644,7 @@ def evaluate(claim: Claim, case: Case, base: Readings = DEFAULT) -> Row:
         GridPoint(r.changed(), o.ours, o.verdict(), {s: o.verdict(s) for s in TOLERANCE_SCALES}, {k: vars(e) for k, e in o.estimates.items()})
         for r, o in outcomes.items()
     ]
-    by_scale = {s: V.across_readings({k: o.verdict(s) for k, o in outcomes.items()}) for s in TOLERANCE_SCALES}
+    by_scale = {s: V.across_readings({k.label: o.verdict(s) for k, o in outcomes.items()}) for s in TOLERANCE_SCALES}
     counts = {v: sum(p.verdict == v for p in grid) for v in V.VERDICTS if any(p.verdict == v for p in grid)}
     tolerance = "none" if not first.scalable else ("robust" if len(set(by_scale.values())) == 1 else "not robust")
     return Row(

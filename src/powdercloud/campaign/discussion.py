@@ -17,12 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..analysis import verdicts as V
 from ..analysis.readings import DEFAULT, Readings
-from ..analysis.series import RunMeasures
 from ..regime import SOUND_SPEED_AIR, regime, response_time
 from .cases import Case
 from .claims import CLAIMS, evaluate
@@ -53,7 +53,7 @@ def _late_mean(values: np.ndarray, times: np.ndarray, after: float = 0.75) -> fl
     return float(np.nanmean(late)) if np.isfinite(late).any() else math.nan
 
 
-QUANTITIES: dict[str, dict[str, Callable[[RunMeasures], float]]] = {
+QUANTITIES: dict[str, dict[str, Callable[[Any], float]]] = {  # of SlopeMeasures or SectionMeasures, by set-up
     "rectangle": {
         "heads at t_end": lambda r: float(r.final_heads.count),
         "mean w_h at t_end [a_p]": lambda r: float(np.nanmean(r.final_heads.w_h)) if len(r.final_heads.w_h) else math.nan,

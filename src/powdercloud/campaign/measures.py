@@ -60,7 +60,11 @@ def measure_extras(
     g0, g1 = _gyration(positions[0]), _gyration(positions[last])
     out["gyration"] = {"start": g0[0], "end": g1[0], "aspect_start": g0[1], "aspect_end": g1[1]}
     if plane == "xy":
-        w_edge, l_edge, w_c, l_c, psi = [], [], [], [], []
+        w_edge: list[float] = []
+        l_edge: list[float] = []
+        w_c: list[float] = []
+        l_c: list[float] = []
+        psi: list[float] = []
         for k in samples:
             p = positions[k]
             det = heads.find_heads(p)

@@ -147,14 +147,14 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
         if ax.get_legend_handles_labels()[0]:
             ax.legend(frameon=False, fontsize=8)
     files["psi6"] = _save(fig, out / "psi6_heads")
-    early = [c for c in paper if c.setup == "triangle" and any(len(r.early_angle.times) >= 5 for r in c.measured(readings))]
+    early = [c for c in paper if c.setup == "triangle" and any(len(r.early_angle.times) >= 5 for r in c.section_measured(readings))]
     if early:  # the course of phi_f before the first sample, in the replicas that keep those frames
         fig = kit.new_figure(4.8, 3.4)
         ax = fig.subplots()
         for c, style in zip(early, kit.series_styles([{"a_p": c.a_p_mm * 1e-3} for c in early])):
-            runs = [r for r in c.measured(readings) if len(r.early_angle.times) >= 5]
-            t = np.concatenate([[0.0], runs[0].early_angle.times]) / runs[0].front.times[-1]
-            phi = np.stack([np.concatenate([r.angle.phi_f[:1], r.early_angle.phi_f]) for r in runs])
+            kept = [r for r in c.section_measured(readings) if len(r.early_angle.times) >= 5]
+            t = np.concatenate([[0.0], kept[0].early_angle.times]) / kept[0].front.times[-1]
+            phi = np.stack([np.concatenate([r.angle.phi_f[:1], r.early_angle.phi_f]) for r in kept])
             ax.errorbar(
                 t,
                 np.nanmean(phi, axis=0),
@@ -162,7 +162,7 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
                 ms=3,
                 lw=1,
                 capsize=2,
-                label=f"$a_p$ = {c.a_p_mm:g} mm ({len(runs)} replicas)",
+                label=f"$a_p$ = {c.a_p_mm:g} mm ({len(kept)} replicas)",
                 **style,
             )
         ax.axhline(60.0, color="0.5", lw=0.8, ls=":")
@@ -176,13 +176,13 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
         fig = kit.new_figure(3.2 * len(controls), 3.2)
         axes = np.atleast_1d(fig.subplots(1, len(controls)))
         for ax, c in zip(axes, controls):  # start grey, end vermillion: not the head's blue, as no head is marked
-            s = c.summaries[0]
-            plane = s.manifest.setup.plane
-            shown = [pos - [pos[:, 0].max(), 0] if plane == "xy" else pos for pos in (s.positions[0], s.positions[-1])]
+            first = c.summaries[0]
+            plane = first.manifest.setup.plane
+            shown = [pos - [pos[:, 0].max(), 0] if plane == "xy" else pos for pos in (first.positions[0], first.positions[-1])]
             for pos, colour in zip(shown, (kit.PLAIN_COLOUR, kit.PALETTE[1])):
-                kit.draw_particles(ax, kit.display_coordinates(pos, plane), s.radii, colour, scale=1.0, linewidth=0.0)
+                kit.draw_particles(ax, kit.display_coordinates(pos, plane), first.radii, colour, scale=1.0, linewidth=0.0)
             both = np.concatenate(shown)
-            kit.set_view(ax, *kit.view_box(both, np.concatenate([s.radii, s.radii]), plane, min_aspect=kit.MIN_ASPECT), 1.0, plane)
+            kit.set_view(ax, *kit.view_box(both, np.concatenate([first.radii, first.radii]), plane, min_aspect=kit.MIN_ASPECT), 1.0, plane)
             kit.label_axes(ax, plane, kit.length_scale(None)[1])
             ax.set_title(f"{c.setup} without drag", fontsize=9)
         fig.suptitle("Without drag: the first replica at the start (grey) and at the end (vermillion)", fontsize=10)
@@ -408,12 +408,12 @@ def write_report(
                     sets[name][row.key] = row
     rows = list(sets["pooled"].values())
     found = checks(cases)
-    others = [c for c in cases.values() if not c.paper and c.kernel == "paper" and _twins(cases, c) is not None]
-    methods = [c for c in others if c.integrator != DEFAULT_INTEGRATOR or c.summaries[0].manifest.config.run.integrator_options]
-    shapes = [c for c in others if c not in methods]
-    effects = {c.name: paired_effect(_twins(cases, c), c, readings) for c in methods}
-    steps = {c.name: step_verdicts(_twins(cases, c), c) for c in methods}
-    readings_of_setups = {c.name: setup_reading(_twins(cases, c), c, readings) for c in shapes}
+    pairs = [(twin, c) for c in cases.values() if not c.paper and c.kernel == "paper" and (twin := _twins(cases, c)) is not None]
+    methods = [(t, c) for t, c in pairs if c.integrator != DEFAULT_INTEGRATOR or c.summaries[0].manifest.config.run.integrator_options]
+    shapes = [(t, c) for t, c in pairs if (t, c) not in methods]
+    effects = {c.name: paired_effect(t, c, readings) for t, c in methods}
+    steps = {c.name: step_verdicts(t, c) for t, c in methods}
+    readings_of_setups = {c.name: setup_reading(t, c, readings) for t, c in shapes}
     meanings = physical_meaning([c for c in cases.values() if c.paper and c.setup == "circle"], readings)
     explained = _notes(Path(notes) if notes is not None else out / "campaign" / "notes.toml")
     log.info("report: drawing the figures into %s", figdir)

@@ -230,7 +230,7 @@ def write_summary(run: Run, member: Any = None, *, root: str | os.PathLike) -> s
         velocities=(np.stack([traj.frames[k].velocities for k in keep]) / v_s).astype(np.float16),
     )
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
+    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
     path = summary_path(root, key)
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(path, buf.getvalue())

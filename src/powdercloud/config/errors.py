@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import annotated_types
 from pydantic import BaseModel, ValidationError
@@ -19,7 +20,8 @@ def bounds(model: type[BaseModel], name: str) -> str | None:
     field = model.model_fields.get(name)
     if field is None:
         return None
-    lo = hi = None
+    lo: Any = None
+    hi: Any = None
     lo_open = hi_open = False
     for m in field.metadata:
         if isinstance(m, annotated_types.Gt):

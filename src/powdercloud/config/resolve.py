@@ -167,7 +167,7 @@ def resolve(config: RunConfig, labels: Mapping[str, str] | None = None, *, initi
     if not (math.isfinite(t_end) and math.isfinite(fi) and (dt is None or math.isfinite(dt))):
         raise ConfigError("times are not finite in units of mu a_p / k_n; check t_end_ms, dt_s and the physics")
     n_frames = math.ceil(t_end / fi - 1e-9)
-    steps_per_frame = integrator.steps_for(fi, dt) if integrator.fixed_step else None
+    steps_per_frame = integrator.steps_for(fi, dt) if integrator.fixed_step and dt is not None else None
     n = initial_state.n if initial_state is not None else _particle_count(config.setup, params)
     full = config.model_copy(
         update={
@@ -216,6 +216,8 @@ def make_configuration(setup: SetupConfig, params: PhysicalParams) -> Configurat
         If the shape is too small to pack the particles.
     """
     if setup.name == "file":
+        if setup.path is None:
+            raise ConfigError("set-up 'file' needs setup.path, the initial-state file")
         return setups.from_file(setup.path, setup.plane, a_p=params.a_p if setup.units == "m" else None)
     size = None if setup.size_mm is None else setup.size_mm * 1e-3 / params.a_p
     kwargs: dict[str, Any] = {"n": setup.n if setup.n is not None else facts.N, "params": params, "seed": setup.seed, "replica": setup.replica}

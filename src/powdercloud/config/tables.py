@@ -11,6 +11,7 @@ runs, ensembles and the command line change a configuration.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -59,7 +60,7 @@ def _field(
     extra = {k: v for k, v in (("flag", flag), ("short", short), ("applies_to", applies_to)) if v is not None}
     if "default_factory" not in kw:
         kw["default"] = default
-    return Field(description=description, json_schema_extra=extra or None, **kw)
+    return Field(description=description, json_schema_extra=extra or None, **kw)  # type: ignore[arg-type]  # str and tuple values are JSON
 
 
 def _one_of(names, what: str):
@@ -288,6 +289,45 @@ class RunConfig(_Table):
     run: RunSettings = Field(default_factory=RunSettings)
     forces: list[ForceConfig] = Field(default_factory=list)
 
+    @property
+    def t_end_ms(self) -> float:
+        """The end time of a resolved configuration [ms] (:func:`~powdercloud.config.resolve` fills it in).
+
+        Raises
+        ------
+        ValueError
+            For a configuration not resolved (no end time yet).
+        """
+        if self.run.t_end_ms is None:
+            raise ValueError("the configuration has no end time yet: resolve it first (powdercloud.config.resolve)")
+        return float(self.run.t_end_ms)
+
+    @property
+    def n(self) -> int:
+        """The particles of a resolved configuration (:func:`~powdercloud.config.resolve` fills it in).
+
+        Raises
+        ------
+        ValueError
+            For a configuration not resolved.
+        """
+        if self.setup.n is None:
+            raise ValueError("the configuration has no particle count yet: resolve it first (powdercloud.config.resolve)")
+        return int(self.setup.n)
+
+    @property
+    def state_path(self) -> Path:
+        """The initial-state file of a ``file`` set-up.
+
+        Raises
+        ------
+        ValueError
+            For another set-up.
+        """
+        if self.setup.path is None:
+            raise ValueError(f"set-up {self.setup.name!r} has no initial-state file")
+        return Path(self.setup.path)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain dict, as written to TOML and manifests: no unset (None) fields, no ``forces`` when there
         are none, and no set-up fields that do not apply to the set-up (``reading`` is the rectangle's,
@@ -319,7 +359,8 @@ def fields() -> Iterator[tuple[str, FieldInfo]]:
 
 def _extra(dotted: str) -> dict[str, Any]:
     table, name = dotted.split(".")
-    return dict(TABLES[table].model_fields[name].json_schema_extra or {})
+    extra = TABLES[table].model_fields[name].json_schema_extra
+    return dict(extra) if isinstance(extra, dict) else {}
 
 
 def option_name(dotted: str) -> str | None:

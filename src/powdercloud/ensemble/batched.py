@@ -197,7 +197,9 @@ def _compute(root: Path, slots: Sequence[_Slot | None], errors: dict[str, str], 
     running = [s for s in slots if s is not None]
     resolved = running[0].resolved  # the same for every member but the seed and replica
     tu = resolved.params.time_unit
-    t_end_ms = resolved.config.run.t_end_ms
+    t_end_ms = resolved.config.t_end_ms
+    if resolved.steps_per_frame is None:
+        raise ValueError("the batched engine needs a fixed step (explicit Euler)")
     batch = ReplicaBatch(
         [None if s is None else s.replica for s in slots],
         kernel=resolved.config.run.kernel,

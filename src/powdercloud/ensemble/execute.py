@@ -76,7 +76,7 @@ def run_member(
     m = Member.from_dict(member)
     folder = Path(out_dir) / m.key
     before = numba.get_num_threads()
-    numba.set_num_threads(max(1, min(int(threads_per_run), numba.config.NUMBA_NUM_THREADS)))
+    numba.set_num_threads(max(1, min(int(threads_per_run), getattr(numba.config, "NUMBA_NUM_THREADS"))))  # noqa: B009
     try:
         return _run_member(folder, m, base, after, checkpoint_every)
     finally:

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from ..neighbors import VerletList
 from .dynamics import Dynamics
 
-__all__ = ["SimulationError", "Integrator", "MAX_OVERLAP", "DEFAULT_SKIN"]
+__all__ = ["SimulationError", "StepCounters", "Integrator", "MAX_OVERLAP", "DEFAULT_SKIN"]
 
 MAX_OVERLAP = 0.5
 """Largest overlap, in units of a_p, a run tolerates before it stops (the model assumes small overlaps)."""
@@ -36,7 +36,38 @@ class SimulationError(RuntimeError):
     """A run became unphysical (non-finite positions, overlaps beyond :data:`MAX_OVERLAP`)."""
 
 
-class Integrator(ABC):
+class StepCounters:
+    """What a run's recorder and checkpoints read of an integrator: its cumulative counters and
+    :attr:`peak_overlap`, with their form in a checkpoint (an :class:`Integrator`, and each replica of
+    the batched engine)."""
+
+    def __init__(self) -> None:
+        self.n_far = 0.0
+        """Far-field evaluations made, for steps and for anything else (e.g. spectral estimates), in
+        units of one O(N^2) product of all N particles."""
+        self.n_steps = 0
+        """Steps taken."""
+        self.n_stages = 0
+        """Velocity evaluations made by steps (stages); Euler makes one per step."""
+        self.peak_overlap = 0.0
+        """Largest overlap at any evaluation since the last frame [a_p]."""
+
+    def counters(self) -> dict[str, float]:
+        """The cumulative counters, for observables (``n_far`` in full products; steps and stages are whole)."""
+        return {"n_far": self.n_far, "n_steps": self.n_steps, "n_stages": self.n_stages}
+
+    def state(self) -> dict[str, Any]:
+        """Everything besides the positions a continuation needs (checkpoints)."""
+        return dict(self.counters())
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Take back a :meth:`state`."""
+        self.n_far = float(state.get("n_far", 0))
+        self.n_steps = int(state.get("n_steps", 0))
+        self.n_stages = int(state.get("n_stages", 0))
+
+
+class Integrator(StepCounters, ABC):
     """Base of the time steppers: the checked, cached velocity evaluation and the bookkeeping.
 
     Subclasses set :attr:`name`, implement :meth:`advance`, and say how they choose their step
@@ -67,13 +98,7 @@ class Integrator(ABC):
         self.model = model
         self.dt = None if dt is None else float(dt)
         self.contacts = VerletList(model.contact_range, skin)
-        self.n_far = 0.0
-        """Far-field evaluations made, for steps and for anything else (e.g. spectral estimates), in
-        units of one O(N^2) product of all N particles."""
-        self.n_steps = 0
-        """Steps taken."""
-        self.n_stages = 0
-        """Velocity evaluations made by steps (stages); Euler makes one per step."""
+        StepCounters.__init__(self)
         self.max_overlap = 0.0
         """Largest overlap at the last evaluation [a_p]."""
         self.peak_overlap = 0.0
@@ -158,17 +183,3 @@ class Integrator(ABC):
         The counters (:attr:`~Integrator.n_steps`, :attr:`~Integrator.n_stages`,
         :attr:`~Integrator.n_far`) grow by what it took.
         """
-
-    def counters(self) -> dict[str, float]:
-        """The cumulative counters, for observables (``n_far`` in full products; steps and stages are whole)."""
-        return {"n_far": self.n_far, "n_steps": self.n_steps, "n_stages": self.n_stages}
-
-    def state(self) -> dict[str, Any]:
-        """Everything besides the positions a continuation needs (checkpoints)."""
-        return dict(self.counters())
-
-    def restore(self, state: dict[str, Any]) -> None:
-        """Take back a :meth:`state`."""
-        self.n_far = float(state.get("n_far", 0))
-        self.n_steps = int(state.get("n_steps", 0))
-        self.n_stages = int(state.get("n_stages", 0))

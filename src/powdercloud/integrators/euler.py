@@ -40,6 +40,8 @@ class ExplicitEuler(Integrator):
         return LIMIT_FACTOR * cls.default_dt(plane)
 
     def advance(self, positions: NDArray[np.float64], time: float, duration: float) -> NDArray[np.float64]:
+        if self.dt is None:
+            raise ValueError("explicit Euler needs a time step")
         n = self.steps_for(duration, self.dt)
         h = duration / n
         for _ in range(n):

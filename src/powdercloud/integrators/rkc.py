@@ -435,7 +435,7 @@ class RKC(Integrator):
 
     # ------------------------------------------------------------------ checkpoints
 
-    def counters(self) -> dict[str, int]:
+    def counters(self) -> dict[str, float]:
         return {**super().counters(), "n_power": self.n_power, "n_rejected": self.n_rejected}
 
     def state(self) -> dict:

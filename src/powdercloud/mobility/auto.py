@@ -56,6 +56,7 @@ class AutoMobility(MobilityOperator):
                 import fmm3dpy  # noqa: F401
             except ImportError:
                 use_fmm = False
+        self.delegate: MobilityOperator
         if use_fmm:
             self.delegate = FmmMobility(self.radii, dim, self.kernel, plane=self.plane, tolerance=tolerance)
         else:

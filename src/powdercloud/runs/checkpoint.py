@@ -48,7 +48,7 @@ def _pack_state(state: dict[str, Any]) -> bytes:
 
     put("", state, meta)
     buf = _io.BytesIO()
-    np.savez(buf, __meta__=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+    np.savez(buf, __meta__=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)  # type: ignore[arg-type]  # numpy's stub
     return buf.getvalue()
 
 
@@ -138,7 +138,7 @@ def latest_checkpoint(run_dir: str | os.PathLike) -> tuple[dict[str, Any] | None
         One line per checkpoint file that exists but is damaged (each is reported, never used).
     """
     run_dir = Path(run_dir)
-    problems = []
+    problems: list[str] = []
     for name in (CHECKPOINT, CHECKPOINT_PREV):
         p = run_dir / name
         if not p.exists():

@@ -19,7 +19,7 @@ import os
 import sys
 import uuid
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 from pydantic import Field, ValidationError, field_serializer
 
@@ -75,8 +75,8 @@ __all__ = [
 
 log = logging.getLogger("powdercloud")
 
-MANIFEST_FORMAT = "powdercloud-run"
-MANIFEST_VERSION = 2
+MANIFEST_FORMAT: Final = "powdercloud-run"
+MANIFEST_VERSION: Final = 2
 """The format written.  Format 1 (no records; optional fields missing) is converted when read."""
 
 
@@ -205,7 +205,7 @@ class Manifest(Record):
         status = self.status
         if status.state == "finished":
             status = status.interrupt(f"extended to t = {config.run.t_end_ms:g} ms")
-        record = Extension(at=now(), from_t_end_ms=self.config.run.t_end_ms, to_t_end_ms=config.run.t_end_ms)
+        record = Extension(at=now(), from_t_end_ms=self.config.t_end_ms, to_t_end_ms=config.t_end_ms)
         return self.model_copy(update={"config": config, "resolved": resolved, "status": status, "extended": (*self.extended, record)})
 
     def thinned_to(self, every: int, frames_before: int, frames_after: int) -> Manifest:

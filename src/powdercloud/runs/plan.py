@@ -186,7 +186,7 @@ def plan(
             raise ConfigError(f"{labels.get(key, key)} applies to {what} only, not to set-up {name!r}; leave it out")
     resolved = resolve(config, labels, initial_state=initial_state)
     if initial_state is None:
-        check_memory(resolved.config.setup.n)  # before the packing, which would take the memory first
+        check_memory(resolved.config.n)  # before the packing, which would take the memory first
     configuration = resolved.initial_state() if initial_state is None else initial_state
     _check_method(resolved, configuration)
     if resolved.forces:
@@ -199,10 +199,11 @@ def plan(
             "the initial state differs from that of the original run (the set-up code or its options changed); the run will not repeat it exactly"
         )
     setup = resolved.config.setup
+    state_file: bytes | None = None
     if initial_state is not None:
         state_file = configuration_text(initial_state).encode()
-    else:
-        state_file = Path(setup.path).read_bytes() if setup.name == "file" else None
+    elif setup.name == "file":
+        state_file = resolved.config.state_path.read_bytes()
     return RunPlan(resolved, configuration, manifest, state_file)
 
 

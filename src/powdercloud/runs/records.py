@@ -216,7 +216,7 @@ class ResolvedRecord(Record):
         si = lambda x: None if x is None else x * tu  # noqa: E731
         return cls(
             setup=resolved.config.setup.name,
-            plane=resolved.plane,
+            plane=resolved.plane,  # type: ignore[arg-type]  # one of PLANES, checked by the record
             kernel=r.kernel,
             backend=r.backend,
             backend_options=resolved.backend_options,

@@ -199,7 +199,7 @@ class Run:
             table = self.observables()
         except RunFolderError:  # unreadable: among the problems
             table = {}
-        t_end_ms = float(cfg.run.t_end_ms)
+        t_end_ms = cfg.t_end_ms
         params = cfg.physics.params()
         rows = len(table.get("time_s", ()))
         last = lambda key: table[key][-1] if key in table and rows else math.nan  # noqa: E731

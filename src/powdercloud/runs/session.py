@@ -226,7 +226,7 @@ def _write_run_files(run_dir: Path, the_plan: RunPlan, command: str | None, batc
     config = resolved.config
     setup = config.setup
     if setup.name == "file":
-        src = Path(setup.path)
+        src = config.state_path
         copy = run_dir / f"initial_state{src.suffix or '.txt'}"
         atomic_write(copy, the_plan.state_file if the_plan.state_file is not None else src.read_bytes())
         config = config.model_copy(update={"setup": setup.model_copy(update={"path": copy.name})})
@@ -318,7 +318,7 @@ def resume(
 def _extend(run_dir: Path, manifest: Manifest, t_end_ms: float) -> Manifest:
     """The run in ``run_dir`` (locked by the caller) given the later end ``t_end_ms`` [ms]: its
     manifest and config.toml rewritten (unchanged if the end is its own)."""
-    end = manifest.config.run.t_end_ms
+    end = manifest.config.t_end_ms
     if t_end_ms == end:
         return manifest
     if not (math.isfinite(t_end_ms) and t_end_ms > end):
@@ -400,7 +400,7 @@ def resume_point(run_dir: Path, manifest: Manifest) -> tuple[ResolvedRun, Resume
             with contextlib.suppress(FileNotFoundError):
                 (run_dir / name).unlink()
         return resolved, ResumePoint(configuration, None, None)
-    if problems:
+    if problems and path is not None:
         log.warning("continuing from the previous checkpoint %s", path.name)
     configuration = Configuration(
         np.array(state["positions"], dtype=np.float64),

@@ -108,7 +108,7 @@ def threads_of(environment: Environment | None) -> Iterator[None]:
     if not want or want == have:
         yield
         return
-    if want > numba.config.NUMBA_NUM_THREADS:
+    if want > getattr(numba.config, "NUMBA_NUM_THREADS"):  # noqa: B009  (set at import; not in numba's stubs)
         log.warning("the original run used %d threads and this machine allows %d; results may differ in the last bits", want, have)
         yield
         return
@@ -324,7 +324,7 @@ def supervise(
         If writing failed (a full disk: status ``interrupted``, resumable).
     """
     tu = resolved.params.time_unit
-    t_end_ms = resolved.config.run.t_end_ms
+    t_end_ms = resolved.config.t_end_ms
     bar = RunProgress(t_end_ms, quiet=not show_progress, console=console)
     recording = Recording(book, tu)
     with run_log(run_dir):

@@ -27,6 +27,8 @@ to :func:`powdercloud.runs.start`:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from ..state import Configuration
 from .clouds import box, cap, prism
 from .falling import sphere
@@ -54,7 +56,15 @@ __all__ = [
     "area_fraction",
 ]
 
-SETUPS = {"circle": circle, "rectangle": rectangle, "triangle": triangle, "cap": cap, "box": box, "prism": prism, "sphere": sphere}
+SETUPS: dict[str, Callable[..., Configuration]] = {
+    "circle": circle,
+    "rectangle": rectangle,
+    "triangle": triangle,
+    "cap": cap,
+    "box": box,
+    "prism": prism,
+    "sphere": sphere,
+}
 """The named set-ups and their factories (the paper's three, the 3D clouds of :mod:`.clouds`, the
 falling cloud of :mod:`.falling`)."""
 PLANE_OF = {"circle": "xy", "rectangle": "xy", "triangle": "xz", "cap": "xyz", "box": "xyz", "prism": "xyz", "sphere": "free"}
