@@ -424,3 +424,32 @@ def test_the_registry_takes_the_class_that_serves_the_kernel():
         DirectMobility(radii, 2, "rpy-wall")
     with pytest.raises(ValueError, match="plane 'xyz' has 3 coordinates, the positions 2"):
         make_mobility(radii, 2, "paper", plane="xyz")
+
+
+def test_the_mobility_in_si():
+    """One sphere moves at Stokes' F / (6 pi mu a); many move as the dimensionless operator says, in
+    any units (the contact stiffness cancels); lengths scaled by s give velocities over s."""
+    import math
+
+    from powdercloud.mobility import mobility_product, mobility_product_si
+
+    mu, a = 1.82e-5, 2e-3
+    v = mobility_product_si(np.zeros((1, 3)), [a], [[1e-6, 0.0, 0.0]], mu)
+    assert v[0, 0] == pytest.approx(1e-6 / (6 * math.pi * mu * a), rel=1e-12) and v[0, 1] == 0.0
+    rng = np.random.default_rng(4)
+    radii = a * rng.uniform(0.95, 1.05, 40)
+    pos = setups.random_packing(lambda p: np.ones(len(p), bool), np.zeros(3), np.full(3, 40 * a), radii, rng)
+    forces = rng.normal(0, 1e-6, (40, 3))
+    for kernel in ("paper", "rpy"):
+        si = mobility_product_si(pos, radii, forces, mu, kernel=kernel, precision="double")
+        k_n, unit = 10.0, a  # any stiffness and length unit: the engine's units
+        reduced = mobility_product(pos / unit, radii / unit, forces / (k_n * unit), kernel=kernel, precision="double") * k_n / mu
+        np.testing.assert_allclose(si, reduced, rtol=1e-12, atol=1e-12 * np.abs(reduced).max())
+        scaled = mobility_product_si(3 * pos, 3 * radii, forces, mu, kernel=kernel, precision="double")
+        np.testing.assert_allclose(scaled, si / 3, rtol=1e-10)
+    wall = mobility_product_si(np.array([[0.0, 0.0, 2 * a]]), [a], [[1e-6, 0.0, 0.0]], mu, kernel="rpy-wall", plane="xyz")
+    assert wall[0, 0] / v[0, 0] == pytest.approx(1 - 9 / 32 + 1 / 64, rel=0.01)  # at h = 2a: Faxén's 1 - (9/16)(a/h) + (1/8)(a/h)^3
+    with pytest.raises(ValueError, match="viscosity"):
+        mobility_product_si(pos, radii, forces, 0.0)
+    with pytest.raises(ValueError, match="forces"):
+        mobility_product_si(pos, radii, forces[:3], mu)

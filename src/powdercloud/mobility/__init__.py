@@ -51,6 +51,7 @@ __all__ = [
     "make_mobility",
     "resolved_options",
     "mobility_product",
+    "mobility_product_si",
     "mobility_matrix",
 ]
 
@@ -92,3 +93,65 @@ def mobility_product(
     if a.shape != (pos.shape[0],):
         raise ValueError(f"radii must have shape ({pos.shape[0]},), got {a.shape}")
     return make_mobility(a, pos.shape[1], kernel, backend, **options).apply(pos, forces)
+
+
+def mobility_product_si(
+    positions_m: ArrayLike,
+    radii_m: ArrayLike,
+    forces_n: ArrayLike,
+    mu: float,
+    kernel: str = "paper",
+    plane: str | None = None,
+    backend: str = DEFAULT_BACKEND,
+    **options: Any,
+) -> NDArray[np.float64]:
+    """Particle velocities induced by given forces through a fluid of viscosity ``mu``, in SI.
+
+    The same sum as :func:`mobility_product`, for users of PyStokes or libMobility who work in SI:
+    ``v_i = F_i / (6 pi mu a_i) + sum_{j != i} (1/(8 pi mu)) J(r_i - r_j) . F_j`` (Eqs. 3-4) and its
+    other kernels.  It is the dimensionless operator on lengths in units of the mean radius L:
+    ``v = M~(r / L, a / L) F / (mu L)`` (the contact stiffness of the dimensionless units cancels).
+
+    Parameters
+    ----------
+    positions_m : array_like, shape (N, 2) or (N, 3)
+        Centres [m]; (N, 2) is a monolayer in ``plane`` (the slope's "xy" or the cross-section's "xz").
+    radii_m : array_like, shape (N,)
+        Radii [m], positive.
+    forces_n : array_like, same shape as ``positions_m``
+        Force on each particle [N].
+    mu : float
+        Dynamic viscosity of the fluid [Pa s], positive.
+    kernel : str
+        Any of :data:`KERNELS`; the wall kernels need ``plane`` (their wall is z = 0 there).
+    plane : str, optional
+        The coordinates' plane (:data:`powdercloud.state.PLANES`), which the wall kernels need.
+    backend : str
+        Implementation (:data:`BACKENDS`).
+    **options
+        Its options, e.g. ``precision="double"``.
+
+    Returns
+    -------
+    ndarray, shape (N, D)
+        Velocities [m/s].
+
+    Raises
+    ------
+    ValueError
+        For shapes that do not match, non-positive radii or viscosity, or a kernel the plane cannot take.
+    """
+    if not (np.isfinite(mu) and mu > 0):
+        raise ValueError(f"mu must be a positive viscosity [Pa s], got {mu!r}")
+    pos = np.asarray(positions_m, dtype=np.float64)
+    if pos.ndim != 2 or pos.shape[1] not in (2, 3):
+        raise ValueError(f"positions must have shape (N, 2) or (N, 3) [m], got {pos.shape}")
+    a = np.asarray(radii_m, dtype=np.float64)
+    if a.shape != (pos.shape[0],) or not np.all(a > 0):
+        raise ValueError(f"radii must be {pos.shape[0]} positive lengths [m], got shape {a.shape}")
+    f = np.asarray(forces_n, dtype=np.float64)
+    if f.shape != pos.shape:
+        raise ValueError(f"forces must have the shape of positions {pos.shape} [N], got {f.shape}")
+    length = float(a.mean())
+    op = make_mobility(a / length, pos.shape[1], kernel, backend, plane=plane, **options)
+    return op.apply(pos / length, f) / (mu * length)
