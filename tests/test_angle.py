@@ -131,6 +131,7 @@ def test_thickness_ratio_of_a_head_and_tail():
     assert np.all(np.diff(xc) > 0) and h.max() == pytest.approx(20.0)
 
 
+@pytest.mark.slow
 def test_triangle_initial_state_and_run_give_finite_measurements():
     from powdercloud import setups, simulation
     from powdercloud.params import PhysicalParams

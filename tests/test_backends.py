@@ -24,6 +24,7 @@ def cloud(dim: int, n: int, seed: int):
     return pos, rng.uniform(0.95, 1.05, n), rng.normal(size=(n, dim))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("kernel", ["paper", "rpy"])
 @pytest.mark.parametrize("tolerance", [1e-3, 1e-6, 1e-9])
@@ -48,6 +49,7 @@ MIXED_BOUND = 1e-6
 """Documented bound of the mixed-precision sum: largest velocity error over the largest velocity."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("kernel", ["paper", "rpy"])
 def test_mixed_precision_is_within_its_bound(dim, kernel):

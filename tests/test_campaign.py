@@ -72,6 +72,7 @@ def test_a_summary_of_another_format_is_refused(tmp_path):
         load_summary(path)
 
 
+@pytest.mark.slow
 def test_campaign_runs_each_member_once_and_picks_up_from_summaries(campaign):
     root, result = campaign
     members = result.spec.members()
@@ -102,6 +103,7 @@ def test_campaign_runs_each_member_once_and_picks_up_from_summaries(campaign):
         assert m.seed == twin[m.key.replace("-integrator-euler", "")].seed
 
 
+@pytest.mark.slow
 def test_the_report_tests_every_claim_under_every_combination_of_readings_and_embeds_its_figures(campaign):
     root, result = campaign
     docs = root / "docs"
@@ -124,7 +126,7 @@ def test_the_report_tests_every_claim_under_every_combination_of_readings_and_em
     for row in data["rows"]:
         assert row["verdict"] in words and {p["verdict"] for p in row["grid"]} <= words - {"reading-dependent"}
         assert row["grid"][0]["readings"] == {} and sum(row["counts"].values()) == len(row["grid"])
-        assert set(row["by_scale"]) == {"0.5", "1.0", "1.5"} and row["tolerance"] in ("robust", "not robust", "none")
+        assert set(row["by_scale"]) == {"0.5", "1", "1.5"} and row["tolerance"] in ("robust", "not robust", "none")
     heads = next(r for r in data["rows"] if r["key"] == "rectangle-heads-5")
     assert len(heads["grid"]) == 32  # every combination of the five head readings, aggregation = flow with min_head = 1 among them
     assert {"aggregation": "flow", "min_head": 1} in [p["readings"] for p in heads["grid"]]
@@ -166,6 +168,7 @@ def test_the_report_tests_every_claim_under_every_combination_of_readings_and_em
     assert "we have no data" in md  # Fig. 9c's: the experiments it is compared with are not drawn
 
 
+@pytest.mark.slow
 def test_the_report_is_rebuilt_from_the_summaries_under_other_base_readings(campaign):
     """--report-only with a reading: the ours column is that reading's, the grid the same combinations, nothing is run."""
     from powdercloud.analysis.readings import Readings
@@ -220,3 +223,30 @@ def test_psi6_of_lattices():
     rng = np.random.default_rng(1)
     gas = rng.uniform(0, 60, size=(400, 2))
     assert mean_psi6(gas) < 0.6 < mean_psi6(hexagonal)
+
+
+@pytest.mark.slow
+def test_a_rebuilt_report_reads_its_measurements_and_rows_back(campaign, monkeypatch):
+    """From the same summaries nothing is measured or evaluated again, and the numbers are the same."""
+    from powdercloud.campaign import cache, evaluate
+
+    root, _ = campaign
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("measured or evaluated again")
+
+    monkeypatch.setattr(cache, "measure_summary", refuse)
+    monkeypatch.setattr(evaluate, "evaluate", refuse)
+    again = reproduce(
+        replicas=2,
+        confirmation=1,
+        diagnostics=False,
+        sizes=[2.5, 5.0],
+        base=SMALL,
+        runs_dir=root / "runs4",
+        summaries_dir=root / "summaries",
+        report_dir=root / "docs4",
+        run=False,
+    )
+    first = json.loads((root / "docs" / "report.json").read_text())
+    assert again.report is not None and json.loads(json.dumps(again.report, default=str))["rows"] == first["rows"]

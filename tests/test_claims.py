@@ -14,6 +14,7 @@ from powdercloud.analysis import verdicts as V
 from powdercloud.analysis.readings import DEFAULT, HEAD_OPTIONS, SPEED_OPTIONS, Readings
 from powdercloud.analysis.series import AngleSeries, FinalHeads, FrontSeries, HeadSeries, RunMeasurements, ThicknessSeries
 from powdercloud.campaign import claims as C
+from powdercloud.campaign import outcomes as O
 from powdercloud.campaign.cases import Case
 
 T = np.linspace(0.0, 5e-3, 101)  # frame times [s]
@@ -281,14 +282,14 @@ def test_rules_without_a_tolerance_say_so():
 
 def test_the_replicas_that_would_resolve_an_inconclusive_interval():
     e = V.Estimate(value=1.0, low=0.0, high=2.0, n=10)  # half-width 1 at 10 replicas, 0.5 from the edge at 1.5
-    outcome = C.Outcome("x", (C.Test("x", e, "at most", 1.5),))
-    assert outcome.verdict() == V.INCONCLUSIVE and C.replicas_needed(outcome, 10) == 40
-    assert C.replicas_needed(C.Outcome("x", (C.Test("x", e, "at most", 5.0),)), 10) is None  # already decided
+    outcome = O.Outcome("x", (O.Test("x", e, "at most", 1.5),))
+    assert outcome.verdict() == V.INCONCLUSIVE and O.replicas_needed(outcome, 10) == 40
+    assert O.replicas_needed(O.Outcome("x", (O.Test("x", e, "at most", 5.0),)), 10) is None  # already decided
 
 
 def test_a_test_refuses_an_unknown_kind():
     with pytest.raises(ValueError, match="test kind"):
-        C.Test("x", V.Estimate(1.0, 0.0, 2.0, 3), "about", 1.0)
+        O.Test("x", V.Estimate(1.0, 0.0, 2.0, 3), "about", 1.0)
 
 
 def test_every_claim_names_its_readings_and_every_reading_exists():

@@ -460,6 +460,7 @@ def test_parser_errors_are_one_line_from_the_command(tmp_path):
 # ----------------------------------------------------------------------------- analyze and movie
 
 
+@pytest.mark.slow
 def test_analyze_writes_the_analysis_and_figures(circle_run, tmp_path):
     out = tmp_path / "analysis"
     result = ok("analyze", circle_run, "--out", out, "--quiet")

@@ -108,12 +108,14 @@ def test_run_member_starts_skips_and_resumes(tmp_path):
     assert (resumed["action"], resumed["state"], resumed["sessions"]) == ("resumed", "finished", 2)
 
 
+@pytest.mark.slow
 def test_a_folder_of_another_ensemble_is_refused(tmp_path):
     run_ensemble(tiny(replicas=1), tmp_path, workers=1)
     with pytest.raises(runs.RunFolderError, match="holds another ensemble"):
         run_ensemble(tiny(replicas=2), tmp_path, workers=1)
 
 
+@pytest.mark.slow
 def test_members_left_to_another_machine_show_as_skipped(tmp_path):
     """With ``only`` (a campaign continued from its committed summaries) the other members are
     ``skipped``, not pending: the ensemble is done when the chosen ones are, and the ETA ignores them."""
@@ -178,6 +180,7 @@ def kill_a_running_member(root: Path, deadline_s: float = 120) -> str:
     pytest.fail("no member was seen running part-way")
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_run_and_the_ensemble_still_finishes_once(tmp_path):
     import threading
 
@@ -196,6 +199,7 @@ def test_a_worker_killed_mid_run_and_the_ensemble_still_finishes_once(tmp_path):
         assert chunks(root / m.key / rf.TRAJECTORY) == chunks(alone(m, tmp_path) / rf.TRAJECTORY)
 
 
+@pytest.mark.slow
 def test_an_external_scheduler_with_workers_in_separate_processes(tmp_path):
     dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or shutil.which("dask")
     if dask is None:

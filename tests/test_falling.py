@@ -187,6 +187,7 @@ def test_a_cloud_falls_at_the_hadamard_rybczynski_speed(fallen):
     assert math.isnan(obs["v_f_peak"])  # no front down a slope
 
 
+@pytest.mark.slow
 def test_a_falling_cloud_is_drawn_and_animated(fallen, tmp_path):
     from powdercloud.figures import make_movie, report_runs
 

@@ -53,6 +53,7 @@ def test_fig3_setups(tmp_path, patch):
     assert written(tmp_path / "f3")
 
 
+@pytest.mark.slow
 def test_snapshots_with_heads(tmp_path, patch):
     pos, radii, vel = patch
     det = heads.find_heads(pos)
@@ -321,6 +322,7 @@ def runs():
     return out
 
 
+@pytest.mark.slow
 def test_analyze_runs_writes_analysis_and_every_figure(tmp_path, runs):
     from powdercloud.figures.runs import CAPTIONS, report_runs
 

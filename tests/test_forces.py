@@ -194,6 +194,7 @@ def test_contact_forces_only_need_a_superset_of_pairs():
     spread=st.sampled_from([0.5, 5.0, 60.0]),
     cutoff=st.sampled_from([0.3, 2.1, 7.5, 500.0]),
 )
+@pytest.mark.slow
 @settings(max_examples=40)
 def test_pairs_within_matches_brute_force(seed, n, dim, spread, cutoff):
     """The cell list finds exactly the pairs closer than the cutoff, i < j, each once, sorted

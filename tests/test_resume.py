@@ -73,6 +73,7 @@ def start_and_wait_for_checkpoint(out: Path, min_frames: int = 5) -> tuple[subpr
     pytest.fail(f"the run ended (rc {proc.returncode}) before a checkpoint part-way; stderr: {err}")
 
 
+@pytest.mark.slow
 def test_kill_9_then_resume_is_bit_identical(reference, tmp_path):
     out = tmp_path / "killed"
     proc, _ = start_and_wait_for_checkpoint(out)
@@ -96,6 +97,7 @@ def test_kill_9_then_resume_is_bit_identical(reference, tmp_path):
     assert manifest["status"]["state"] == "finished" and manifest["status"]["sessions"] == 2
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_cleanly_and_resumes_bit_identical(reference, tmp_path):
     out = tmp_path / "stopped"
     proc, _ = start_and_wait_for_checkpoint(out)

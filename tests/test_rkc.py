@@ -161,6 +161,7 @@ def test_delta_to_zero_converges_to_euler(plane):
     assert costs[1] * 3 < euler.n_far / 4, (costs, euler.n_far)  # delta = 0.02 vs Euler at its default step
 
 
+@pytest.mark.slow
 def test_stable_on_a_pile_against_the_slope():
     """A triangle at a_p = 1 mm (the slope's springs stiffen the contacts) settles and flows with
     overlaps as small as Euler's and no runaway step."""

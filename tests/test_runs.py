@@ -83,6 +83,7 @@ def _resume_in_subprocess(out: Path) -> None:
     assert resumed.returncode == 0, resumed.stderr
 
 
+@pytest.mark.slow
 def test_python_start_kill_resume_gives_the_command_lines_files(cli_reference, tmp_path):
     out = tmp_path / "py"
     killed = _start_and_kill(out, OVERRIDES)
@@ -165,6 +166,7 @@ def test_thin_refuses_a_folder_in_use_and_bad_counts(cli_reference, tmp_path):
     assert chunks(out / rf.TRAJECTORY) == chunks(cli_reference / rf.TRAJECTORY)
 
 
+@pytest.mark.slow
 def test_a_thinned_run_killed_and_resumed_keeps_the_frames_of_one_thinned_afterwards(cli_reference, tmp_path):
     """A run that keeps every 7th frame (100 is not a multiple: the last is kept too), killed and
     resumed, has the frames of the uninterrupted run thinned afterwards, bit for bit."""

@@ -13,6 +13,9 @@ from powdercloud import runs
 SHORT = {"setup.n": 80, "run.t_end_ms": 0.1, "run.frame_interval_ms": 0.01}
 
 
+pytestmark = pytest.mark.slow  # the long checks: the full suite runs them, the fast tier leaves them out
+
+
 @pytest.fixture(scope="module")
 def beyond():
     path = Path(__file__).resolve().parent.parent / "studies" / "beyond.py"

@@ -4,6 +4,7 @@ two points of a sweep are never averaged together, and each group names what dif
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from powdercloud import setups, simulation
 from powdercloud.analysis.runs import analyze_runs, run_parameters
@@ -54,6 +55,7 @@ def test_an_ensemble_folder_is_found_member_by_member(tmp_path):
     assert len(result["groups"]) == 2 and result["differing_parameters"] == ["physics.theta_deg"]
 
 
+@pytest.mark.slow
 def test_analyze_on_an_ensemble_folder_tables_and_draws_each_sweep_point(tmp_path):
     """``powdercloud analyze ENSEMBLE_DIR``: one row per θ in the printed table and sweep.csv, and a
     figure of each observable against θ."""

@@ -131,6 +131,7 @@ def contact_cluster(plane: str, rng: np.random.Generator) -> tuple[np.ndarray, n
     return pos, radii
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plane, steps_per_frame", [("xy", 40), ("xz", 40), ("xy", 37.5)])
 def test_simulate_matches_si_euler(plane, steps_per_frame):
     """simulate (SI in, SI out) equals an explicit-Euler loop written in SI from Eqs. (1)-(4), frame by

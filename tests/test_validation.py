@@ -19,7 +19,7 @@ from powdercloud.validation.page import LONG_RESULTS, validate
 
 DOCS = Path(__file__).parent.parent / "docs"
 
-pytestmark = pytest.mark.usefixtures("single_thread")
+pytestmark = [pytest.mark.usefixtures("single_thread"), pytest.mark.slow]  # the validation against the literature: the full suite runs it
 
 
 # ----------------------------------------------------------------------------- the exact references

@@ -21,7 +21,7 @@ from typing import Any
 from .. import facts
 from ..analysis import angle, heads, series, stats, verdicts
 from ..analysis.readings import ALTERNATIVES, DEFAULT
-from . import checks, claims, discussion
+from . import checks, claims, discussion, outcomes
 from .design import CONFIRMATION_REPLICAS, MASTER_SEED
 
 __all__ = ["Freeze", "FROZEN", "VERDICTS_FILE", "rules", "rules_hash", "verdict_table"]
@@ -51,7 +51,7 @@ def rules() -> dict[str, Any]:
             "one_head": c.ONE_HEAD_TOLERANCE,
             "skew": c.SKEW_TOLERANCE,
             "gauss_level": c.GAUSS_LEVEL,
-            "scales": list(c.TOLERANCE_SCALES),
+            "scales": list(outcomes.TOLERANCE_SCALES),
         },
         "checks": {"no_drag_change": checks.NO_DRAG_CHANGE},
         "comparisons": {"step_claims": list(discussion.STEP_CLAIMS), "quantities": {k: list(v) for k, v in discussion.QUANTITIES.items()}},
@@ -80,11 +80,11 @@ def rules() -> dict[str, Any]:
     return json.loads(json.dumps(data))  # plain JSON types (tuples as lists): what is hashed is what is written
 
 
-def verdict_table(rows: Iterable[claims.Row]) -> dict[str, dict[str, str]]:
+def verdict_table(rows: Iterable[outcomes.Row]) -> dict[str, dict[str, str]]:
     """Every row's verdict under every combination of its readings at each tolerance scale:
     ``{row key: {readings label: "verdict at x0.5 / x1 / x1.5"}}`` (what :data:`VERDICTS_FILE` keeps)."""
     label = lambda readings: ", ".join(f"{k}={v}" for k, v in sorted(readings.items())) or "default"  # noqa: E731
-    return {r.key: {label(p.readings): " / ".join(p.by_scale[s] for s in claims.TOLERANCE_SCALES) for p in r.grid} for r in rows}
+    return {r.key: {label(p.readings): " / ".join(p.by_scale[s] for s in outcomes.TOLERANCE_SCALES) for p in r.grid} for r in rows}
 
 
 VERDICTS_FILE = "frozen_verdicts.json"

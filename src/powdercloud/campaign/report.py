@@ -45,9 +45,11 @@ from ..runs.manifest import Environment
 from .cache import measure_cases
 from .cases import Case, group_cases
 from .checks import Check, checks
-from .claims import CLAIMS, TOLERANCE_SCALES, Row, evaluate, grid_of
+from .claims import grid_of
 from .discussion import Difference, Meaning, paired_effect, physical_meaning, setup_reading, step_verdicts
+from .evaluate import SETS, evaluate_all
 from .freeze import FROZEN, rules_hash
+from .outcomes import TOLERANCE_SCALES, Row
 from .summary import RunSummary
 
 log = logging.getLogger("powdercloud")
@@ -57,21 +59,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["SETS", "compare", "write_report"]
-
-SETS = ("discovery", "confirmation", "pooled")
-"""The replica sets a claim is evaluated on."""
-
-
-def _split(case: Case, discovery: int) -> dict[str, Case]:
-    """The case's discovery, confirmation and pooled replica sets (those with replicas)."""
-    sets = {"discovery": case.subset(lambda r: r < discovery), "confirmation": case.subset(lambda r: r >= discovery), "pooled": case}
-    return {name: c for name, c in sets.items() if c.n}
-
-
-def compare(cases: dict[str, Case], readings: Readings = DEFAULT) -> list[Row]:
-    """Every claim of the paper on every paper case it is about, under every combination of its readings."""
-    return [evaluate(claim, case, readings) for claim in CLAIMS for case in cases.values() if case.paper and case.setup == claim.setup]
+__all__ = ["write_report"]
 
 
 def _analyses(case: Case, readings: Readings) -> list[dict]:
@@ -399,13 +387,7 @@ def write_report(
         list(cases.values()), {s: grid_of(s, readings) for s in {c.setup for c in cases.values()}}, cache=cache, workers=workers, progress=progress
     )
     log.info("report: testing the paper's claims on %d cases under every combination of readings", len(cases))
-    sets: dict[str, dict[str, Row]] = {name: {} for name in SETS}
-    for claim in CLAIMS:
-        for case in cases.values():
-            if case.paper and case.setup == claim.setup:
-                for name, part in _split(case, discovery).items():
-                    row = evaluate(claim, part, readings)
-                    sets[name][row.key] = row
+    sets = evaluate_all(cases, discovery, readings, cache=cache, workers=workers, progress=progress)
     rows = list(sets["pooled"].values())
     found = checks(cases)
     pairs = [(twin, c) for c in cases.values() if not c.paper and c.kernel == "paper" and (twin := _twins(cases, c)) is not None]
@@ -489,8 +471,8 @@ def write_report(
         "readings": asdict(readings),
         "rules": {"hash": current, "frozen": asdict(FROZEN), "same": current == FROZEN.hash},
         "discovery_replicas": discovery,
-        "rows": [asdict(r) for r in rows],
-        "sets": {name: [asdict(r) for r in part.values()] for name, part in sets.items()},
+        "rows": [r.to_dict() for r in rows],
+        "sets": {name: [r.to_dict() for r in part.values()] for name, part in sets.items()},
         "checks": [asdict(c) for c in found],
         "integrator_effect": [{**asdict(d), "resolved": d.resolved} for ds in effects.values() for d in ds],
         "step_verdicts": {name: [asdict(v) for v in vs] for name, vs in steps.items()},

@@ -1,0 +1,160 @@
+"""Every claim on every case it is about and every replica set, each row computed once: cached by
+content, the rows not in the cache computed in parallel.
+
+The report evaluates each claim of :mod:`.claims` on the discovery replicas (0 .. K-1), the
+confirmation replicas (K and later) and all of them (:data:`SETS`), under every combination of its
+readings.  A row is kept in the cache (:mod:`.cache`'s folder) under a digest of the claim, the base
+readings, the set's summaries (their file digests) and the code that decides it (the measurement code
+and the claims, verdicts and statistics modules), so that a report rebuilt from the same summaries
+reads its rows back and a changed rule or summary is evaluated again.  The rows not in the cache are
+shared among worker processes (one per core), each of which reads the summaries and their
+measurements (from the measurement cache) itself.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import hashlib
+import inspect
+import json
+import logging
+import multiprocessing
+import os
+from pathlib import Path
+from typing import Any
+
+from ..analysis import stats, verdicts
+from ..analysis.readings import DEFAULT, Readings
+from ..progress import track
+from ..runs.files import atomic_write
+from . import claims
+from .cache import code_digest, default_cache, measure_cases
+from .cases import Case, group_cases
+from .claims import CLAIMS, evaluate, grid_of
+from .outcomes import Row
+from .summary import load_summary
+
+__all__ = ["SETS", "split", "evaluate_all"]
+
+log = logging.getLogger("powdercloud")
+
+SETS = ("discovery", "confirmation", "pooled")
+"""The replica sets a claim is evaluated on."""
+
+
+def split(case: Case, discovery: int) -> dict[str, Case]:
+    """The case's discovery, confirmation and pooled replica sets (those with replicas)."""
+    sets = {"discovery": case.subset(lambda r: r < discovery), "confirmation": case.subset(lambda r: r >= discovery), "pooled": case}
+    return {name: c for name, c in sets.items() if c.n}
+
+
+def _rules_digest() -> str:
+    h = hashlib.sha256(code_digest().encode())
+    for module in (claims, verdicts, stats):
+        h.update(inspect.getsource(module).encode())
+    return h.hexdigest()
+
+
+def _row_file(root: Path, claim: str, part: Case, base: Readings, code: str) -> Path:
+    text = json.dumps([claim, part.name, sorted(s.digest for s in part.summaries), base.changed(), code], sort_keys=True)
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    return root / "rows" / digest[:2] / f"{digest[2:34]}.json"
+
+
+def _read_row(path: Path) -> Row | None:
+    try:
+        return Row.from_dict(json.loads(path.read_text()))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+Task = tuple[str, str, str]
+"""(claim key, case name, set name)."""
+
+
+def _tasks_in_worker(paths: dict[str, list[str]], tasks: list[Task], discovery: int, base: dict[str, Any], cache: str) -> list[dict]:
+    """In a worker: the summaries read, measured from the cache, and ``tasks`` evaluated (rows as dicts)."""
+    readings = Readings.from_mapping(base)
+    cases = group_cases([load_summary(p) for case in paths.values() for p in case])
+    measure_cases(list(cases.values()), {s: grid_of(s, readings) for s in {c.setup for c in cases.values()}}, cache=cache, workers=1)
+    by_key = {c.key: c for c in CLAIMS}
+    return [evaluate(by_key[claim], split(cases[case], discovery)[part], readings).to_dict() for claim, case, part in tasks]
+
+
+def _cost(task: Task, cases: dict[str, Case]) -> float:
+    """A rough cost of a row: combinations × replicas (the pooled widths' rule five times more)."""
+    claim = next(c for c in CLAIMS if c.key == task[0])
+    return 2 ** len(claim.readings) * cases[task[1]].n * (5 if claim.key.endswith("gauss") else 1)
+
+
+def evaluate_all(
+    cases: dict[str, Case],
+    discovery: int,
+    readings: Readings = DEFAULT,
+    *,
+    cache: str | os.PathLike | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+) -> dict[str, dict[str, Row]]:
+    """Every claim on every paper case it is about, on each replica set (:data:`SETS`).
+
+    Parameters
+    ----------
+    cases : dict
+        The campaign's cases, measured (:func:`~.cache.measure_cases`) under :func:`~.claims.grid_of`.
+    discovery : int
+        Replicas 0 .. discovery - 1 are the discovery set.
+    readings : Readings
+        The base readings.
+    cache, workers, progress
+        As for :func:`~.cache.measure_cases`; rows read from and written to ``cache``.
+
+    Returns
+    -------
+    dict
+        Set name to row key to :class:`~.outcomes.Row`, the sets without replicas empty.
+    """
+    root = Path(cache) if cache is not None else default_cache()
+    code = _rules_digest()
+    out: dict[str, dict[str, Row]] = {name: {} for name in SETS}
+    todo: list[tuple[Task, Path]] = []
+    for claim in CLAIMS:
+        for case in cases.values():
+            if case.paper and case.setup == claim.setup:
+                for name, part in split(case, discovery).items():
+                    path = _row_file(root, claim.key, part, readings, code)
+                    row = _read_row(path) if path.is_file() else None
+                    if row is not None:
+                        out[name][row.key] = row
+                    else:
+                        todo.append(((claim.key, case.name, name), path))
+    log.info("report: %d rows to evaluate (%d from the cache)", len(todo), sum(map(len, out.values())))
+    n_workers = min(workers or os.cpu_count() or 1, len(todo))
+    results: list[tuple[Task, Row]] = []
+    if n_workers <= 1:
+        by_key = {c.key: c for c in CLAIMS}
+        for task, _ in track(todo, "evaluating the claims", enabled=progress):
+            claim_key, case_name, set_name = task
+            results.append((task, evaluate(by_key[claim_key], split(cases[case_name], discovery)[set_name], readings)))
+    else:
+        shares: list[list[Task]] = [[] for _ in range(n_workers)]
+        loads = [0.0] * n_workers
+        for task, _ in sorted(todo, key=lambda t: -_cost(t[0], cases)):  # the largest first, each to the least loaded worker
+            k = loads.index(min(loads))
+            shares[k].append(task)
+            loads[k] += _cost(task, cases)
+        paths = {name: [str(s.path) for s in c.summaries] for name, c in cases.items() if c.paper}
+        context = multiprocessing.get_context("spawn")
+        with concurrent.futures.ProcessPoolExecutor(n_workers, mp_context=context) as pool:
+            futures = {pool.submit(_tasks_in_worker, paths, share, discovery, readings.changed(), str(root)): share for share in shares if share}
+            for future in track(concurrent.futures.as_completed(futures), "evaluating the claims", total=len(futures), enabled=progress):
+                results.extend(zip(futures[future], (Row.from_dict(r) for r in future.result())))
+    files = dict(todo)
+    for task, row in results:
+        out[task[2]][row.key] = row
+        files[task].parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(files[task], json.dumps(row.to_dict()).encode())
+    order = {c.key: k for k, c in enumerate(CLAIMS)}
+    position = {name: k for k, name in enumerate(cases)}
+    ranked = lambda row: (order[row.key.rsplit("-", 1)[0]], position[row.case])  # noqa: E731  (the paper's order of claims and cases)
+    return {name: {r.key: r for r in sorted(rows.values(), key=ranked)} for name, rows in out.items()}
