@@ -37,6 +37,7 @@ import numpy as np
 from powdercloud import figures as F
 from powdercloud import runs
 from powdercloud.analysis import clouds, heads
+from powdercloud.analysis.results import RunAnalysis
 from powdercloud.analysis.runs import analyze_trajectory, json_ready
 from powdercloud.ensemble import load_spec, run_ensemble
 from powdercloud.figures.clouds import fig_cloud_snapshots
@@ -56,17 +57,17 @@ LARGE_SETUP, LARGE_OVERRIDES = "cap", {"setup.n": 20000, "run.trajectory_every":
 """The large run: the cap at N = 20 000, to the paper's 5 ms, keeping every 25th frame (every 1.25 ms)."""
 
 
-def front_numbers(res: dict) -> dict:
+def front_numbers(res: RunAnalysis) -> dict:
     """v_f / v_s at the start, its peak (and when) and at the end, from a run's analysis."""
-    t = np.asarray(res["front"]["times"], float)
-    v = np.asarray(res["front"]["v_f_over_v_s"], float)
+    front = res.measures.front
+    t, v = front.times, front.v_f_over_v_s
     k = int(np.nanargmax(v))
     return {
         "v_start": float(v[0]),
         "v_peak": float(v[k]),
         "t_peak_ms": float(t[k] * 1e3),
         "v_end": float(v[-1]),
-        "x_front_end_a_p": float(res["front"]["x_front"][-1] - res["front"]["x_front"][0]),
+        "x_front_end_a_p": float(front.x_front[-1] - front.x_front[0]),
     }
 
 
@@ -103,34 +104,27 @@ def wall_study(root: Path, out: Path, prefix: str = "wall") -> dict:
                     head_particles_end=det.n_head_particles,
                     w_h_end=main.w_h if main else None,
                     l_h_end=main.l_h if main else None,
-                    aspect_late=late_mean(res["heads"]["aspect"]),
+                    aspect_late=late_mean(res.slope.heads.aspect),
                 )
                 mask = det.in_head
             else:
+                sec = res.section
                 row.update(
-                    phi_f_end=float(res["angle"]["phi_f"][-1]),
-                    phi_f_late=late_mean(res["angle"]["phi_f"][1:]),
-                    phi_f_late_std=float(np.nanstd(np.asarray(res["angle"]["phi_f"][1:], float)[10:])),
-                    thickness_ratio_late=late_mean(res["thickness"]["ratio"]),
-                    head_thickness_end=float(res["thickness"]["head"][-1]),
+                    phi_f_end=float(sec.angle.phi_f[-1]),
+                    phi_f_late=late_mean(sec.angle.phi_f[1:]),
+                    phi_f_late_std=float(np.nanstd(sec.angle.phi_f[1:][10:])),
+                    thickness_ratio_late=late_mean(sec.thickness.ratio),
+                    head_thickness_end=float(sec.thickness.head[-1]),
                 )
                 mask = None
             numbers[f"{setup}/{traj.kernel}"] = row
             by_setup.setdefault(setup, []).append((traj, res, mask))
     for setup, items in by_setup.items():
-        curves = [
-            {"times": r["front"]["times"], "mean": r["front"]["v_f_over_v_s"], "label": KERNEL_LABEL.get(t.kernel, t.kernel)} for t, r, _ in items
-        ]
+        curves = [F.Curve(r.measures.front.times, r.measures.front.v_f_over_v_s, label=KERNEL_LABEL.get(t.kernel, t.kernel)) for t, r, _ in items]
         F.fig_front_speed(curves, out / f"{prefix}_front_speed_{setup}", title=f"Front speed ({setup}, $a_p$ = 5 mm), by kernel")
         plane = items[0][0].config.plane
         snaps = [
-            {
-                "positions": t.frames[-1].positions,
-                "radii": t.config.radii,
-                "time": t.times[-1],
-                "head": m,
-                "label": KERNEL_LABEL.get(t.kernel, t.kernel),
-            }
+            F.Snapshot(t.frames[-1].positions, t.config.radii, float(t.times[-1]), head=m, label=KERNEL_LABEL.get(t.kernel, t.kernel))
             for t, _, m in items
         ]
         F.fig_snapshots(
@@ -187,7 +181,7 @@ def cloud_study(root: Path, out: Path) -> dict:
             k = int(np.argmin(np.abs(times - frac * times[-1])))
             sample, mask = cloud_sample(traj.frames[k].positions, traj.config.radii, times[k])
             series.append(sample)
-            snaps.append({"positions": traj.frames[k].positions, "radii": traj.config.radii, "time": times[k], "head": mask})
+            snaps.append(F.Snapshot(traj.frames[k].positions, traj.config.radii, float(times[k]), head=mask))
         row["samples"] = series
         numbers[traj.config.name] = row
         fig_cloud_snapshots(snaps, out / f"cloud_{traj.config.name}", a_p=traj.params.a_p)
@@ -241,12 +235,12 @@ def large_study(folder: Path, out: Path) -> dict:
     for frame in traj.frames:
         sample, mask = cloud_sample(frame.positions, traj.config.radii, frame.time * run.params.time_unit)
         samples.append(sample)
-        snaps.append({"positions": frame.positions, "radii": traj.config.radii, "time": frame.time * run.params.time_unit, "head": mask})
+        snaps.append(F.Snapshot(frame.positions, traj.config.radii, float(frame.time * run.params.time_unit), head=mask))
     row["samples"] = samples
     reached = "" if run.state == "finished" else f", run to {row['t_reached_ms']:.3g} of {row['t_end_ms']:g} ms"
     fig_cloud_snapshots(snaps, out / "cloud_cap20000", a_p=a_p)
     F.fig_front_speed(
-        [{"times": t[ok], "mean": v[ok], "label": f"cap, N = {row['n']}"}],
+        [F.Curve(t[ok], v[ok], label=f"cap, N = {row['n']}")],
         out / "cloud_cap20000_front_speed",
         title=f"Front speed of the 3D cap, N = {row['n']}{reached}",
     )

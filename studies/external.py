@@ -136,9 +136,9 @@ def runout_study(runout: Path, plain: Path, out: Path) -> dict:
     numbers["late_speed_ratio"] = numbers["runout"]["v_late_over_v_s"] / numbers["plain"]["v_late_over_v_s"]
     fig = kit.new_figure(7.0, 2.8)
     ax_x, ax_v = fig.subplots(1, 2)
-    for style, (label, (t, x, v)) in zip(kit.series_styles([{} for _ in curves]), curves.items()):
-        ax_x.plot(t * 1e3, x * 1e3, color=style["color"], label=label)
-        ax_v.plot(t * 1e3, v, color=style["color"], label=label)
+    for style, (label, (t, x, v)) in zip(kit.series_styles([None] * len(curves)), curves.items()):
+        ax_x.plot(t * 1e3, x * 1e3, color=style.color, label=label)
+        ax_v.plot(t * 1e3, v, color=style.color, label=label)
     ax_x.axhline(x0 * 1e3, color="k", lw=0.8, ls="--")
     ax_x.text(0.0, x0 * 1e3, f" slope {with_it.params.theta_deg:g}° → {change['theta2_deg']:g}°", va="bottom", fontsize=8)
     ax_x.set(xlabel="$t$ [ms]", ylabel="front position $x_f$ [mm]")

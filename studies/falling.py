@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numba
@@ -33,10 +34,12 @@ import numpy as np
 
 from powdercloud import runs, setups
 from powdercloud.analysis import falling
+from powdercloud.analysis.falling import FallingSeries
 from powdercloud.analysis.replicas import ensemble_band
 from powdercloud.analysis.runs import falling_measures, json_ready
 from powdercloud.analysis.verdicts import bootstrap
-from powdercloud.figures.falling import fig_falling_cloud, fig_falling_series
+from powdercloud.figures.falling import FallingMeans, fig_falling_cloud, fig_falling_series
+from powdercloud.figures.kit import Snapshot
 from powdercloud.integrators.rkc import DEFAULT_DELTA
 from powdercloud.params import PhysicalParams
 from powdercloud.runs.files import MANIFEST
@@ -107,15 +110,15 @@ def run_missing(root: Path) -> None:
             runs.start(config, folder, progress=True)
 
 
-def measure(root: Path) -> dict[str, dict]:
+def measure(root: Path) -> dict[str, tuple[FallingSeries, float]]:
     """The falling measures (:func:`powdercloud.analysis.runs.falling_measures`) of every finished run,
-    with ``radius_max``, its largest particle radius [a_p]."""
+    with its largest particle radius [a_p]."""
     out = {}
     for name in plan():
         folder = root / name
         if (folder / MANIFEST).exists() and runs.Run(folder).state == "finished":
             traj = runs.read_run(folder)
-            out[name] = dict(falling_measures(traj), radius_max=float(traj.config.radii.max()))
+            out[name] = (falling_measures(traj), float(traj.config.radii.max()))
     return out
 
 
@@ -124,26 +127,25 @@ def _interval(values: list[float]) -> dict:
     return {"mean": est.value, "low": est.low, "high": est.high, "values": values}
 
 
-def summarise(measured: dict[str, dict]) -> dict:
+def summarise(measured: dict[str, tuple[FallingSeries, float]]) -> dict:
     """Per run and per N: the numbers docs/falling.md quotes, and ``leak_exponent``, the slope of
     log(leaked share by 100 R0) against log N over the means per N."""
     per_run, per_n = {}, {}
-    for name, m in measured.items():
+    for name, (m, radius_max) in measured.items():
         n = int(name.split("-")[0][1:])
-        centres = m["radius0"] - m["radius_max"]  # the ball the centres fill
-        at_torus = m["events"]["torus_fall"]
+        centres = m.radius0 - radius_max  # the ball the centres fill
+        at_torus = m.events.torus_fall
         f = _followed(m)
-        fall, leaked, aspect = f["fall"], f["leaked"], f["aspect"]
         per_run[name] = {
             "n": n,
-            "radius0": m["radius0"],
+            "radius0": m.radius0,
             "speed_initial": falling.initial_speed(m),
             "speed_reference": ball_speedup(n, centres),
-            "leaked_at_100": float(np.interp(100.0, fall, leaked)),
-            "leaked_end": float(m["leaked"][-1]),
-            "fall_end": float(fall[-1]),
-            "aspect_at_torus": float(np.interp(at_torus, fall, aspect)) if math.isfinite(at_torus) else math.nan,
-            **m["events"],
+            "leaked_at_100": float(np.interp(100.0, f.fall, f.leaked)),
+            "leaked_end": float(m.leaked[-1]),
+            "fall_end": float(f.fall[-1]),
+            "aspect_at_torus": float(np.interp(at_torus, f.fall, f.aspect)) if math.isfinite(at_torus) else math.nan,
+            **m.events.to_dict(),
         }
     for n in ENSEMBLES:
         rows = [r for k, r in per_run.items() if r["n"] == n and not k.endswith("-fine")]
@@ -173,23 +175,24 @@ SERIES = ("times", "fall", "speed", "leaked", "clouds", "aspect", "axis_fraction
 """The per-frame measures of :func:`powdercloud.analysis.falling.falling_series`."""
 
 
-def _followed(m: dict) -> dict[str, np.ndarray]:
+def _followed(m: FallingSeries) -> FallingSeries:
     """A run's :data:`SERIES` while there is a cloud to follow: up to the first frame where none is
     left (the fall is NaN once the cloud has dispersed, :func:`powdercloud.analysis.falling.falling_series`)."""
-    gone = ~np.isfinite(np.asarray(m["fall"], dtype=np.float64))
+    gone = ~np.isfinite(m.fall)
     end = int(np.argmax(gone)) if gone.any() else len(gone)
-    return {k: np.asarray(m[k], dtype=np.float64)[:end] for k in SERIES}
+    return replace(m, **{k: getattr(m, k)[:end] for k in SERIES})
 
 
-def _mean_series(ms: list[dict]) -> dict:
+def _mean_series(ms: list[FallingSeries], label: str) -> FallingMeans:
     """The mean and spread over runs of each measure against the fall, over the span every run reached
     (:func:`powdercloud.analysis.replicas.ensemble_band`, the fall as abscissa)."""
-    out: dict = {}
     fs = [_followed(m) for m in ms]
-    for key in ("speed", "leaked", "aspect", "axis_fraction", "clouds"):
-        band = ensemble_band([f["fall"] for f in fs], [f[key] for f in fs], ddof=0)
-        out["fall"], out[key], out[f"{key}_std"] = band.times, band.mean, band.std
-    return out
+    bands = {
+        key: ensemble_band([f.fall for f in fs], [getattr(f, key) for f in fs], ddof=0)
+        for key in ("speed", "leaked", "aspect", "axis_fraction", "clouds")
+    }
+    fall = next(iter(bands.values())).times
+    return FallingMeans(label, fall, {k: b.mean for k, b in bands.items()}, {k: b.std for k, b in bands.items()})
 
 
 def draw(root: Path, measured: dict[str, dict], out: Path) -> None:
@@ -199,20 +202,20 @@ def draw(root: Path, measured: dict[str, dict], out: Path) -> None:
         if name not in measured:
             continue
         traj = runs.read_run(root / name)
-        m = measured[name]
+        m, _ = measured[name]
         shown = _followed(m)
         snaps = []
         for frac in SNAPSHOT_FALLS:
-            k = int(np.argmin(np.abs(shown["fall"] - frac * shown["fall"].max())))
-            snaps.append({"positions": traj.frames[k].positions, "fall": shown["fall"][k]})
+            k = int(np.argmin(np.abs(shown.fall - frac * shown.fall.max())))
+            snaps.append(Snapshot(traj.frames[k].positions, traj.config.radii, float(traj.times[k]), fall=float(shown.fall[k])))
         fig_falling_cloud(
-            snaps, shown, m["radius0"], title=f"A falling cloud of N = {n} (colours: its clusters; grey: leaked)", path=out / f"falling_shapes_n{n}"
+            snaps, shown, m.radius0, title=f"A falling cloud of N = {n} (colours: its clusters; grey: leaked)", path=out / f"falling_shapes_n{n}"
         )
     groups = []
     for n in ENSEMBLES:
-        ms = [m for k, m in measured.items() if k.startswith(f"n{n}-") and not k.endswith("-fine")]
+        ms = [m for k, (m, _) in measured.items() if k.startswith(f"n{n}-") and not k.endswith("-fine")]
         if ms:
-            groups.append(dict(_mean_series(ms), label=f"N = {n} ({len(ms)} seeds)"))
+            groups.append(_mean_series(ms, f"N = {n} ({len(ms)} seeds)"))
     if groups:
         fig_falling_series(groups, path=out / "falling_series")
 

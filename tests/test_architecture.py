@@ -202,22 +202,28 @@ def test_no_fastmath_kernel_is_cached_on_disk(path):
 _RECORDS = (".status", ".resolved", ".setup", ".environment")
 
 
+def _key_read_target(node: ast.AST, loads_only: bool = False) -> ast.expr | None:
+    """What ``node`` reads by a string key (``x`` of ``x["k"]`` or ``x.get("k")``), or None."""
+    if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.Constant) and isinstance(node.slice.value, str):
+        return node.value if not loads_only or isinstance(node.ctx, ast.Load) else None
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr == "get"
+        and node.args
+        and isinstance(node.args[0], ast.Constant)
+        and isinstance(node.args[0].value, str)
+    ):
+        return node.func.value
+    return None
+
+
 def _manifest_key_reads(tree: ast.AST) -> list[str]:
     """Reads of a manifest by string key: ``m["config"]``, ``run.manifest.get("x")``, ``run.status["state"]``."""
     found = []
     for node in ast.walk(tree):
-        if isinstance(node, ast.Subscript) and isinstance(node.slice, ast.Constant) and isinstance(node.slice.value, str):
-            target = node.value
-        elif (
-            isinstance(node, ast.Call)
-            and isinstance(node.func, ast.Attribute)
-            and node.func.attr == "get"
-            and node.args
-            and isinstance(node.args[0], ast.Constant)
-            and isinstance(node.args[0].value, str)
-        ):
-            target = node.func.value
-        else:
+        target = _key_read_target(node)
+        if target is None:
             continue
         text = ast.unparse(target)
         if "manifest" in text.lower() or text.endswith(_RECORDS):
@@ -279,3 +285,38 @@ def test_no_module_grows_past_its_bound(path):
     this project writes them)."""
     limit = LIMITS.get(str(path.relative_to(ROOT)), 280)
     assert _logical_lines(path) <= limit
+
+
+RESULT_READERS = {"analysis/results.py", "campaign/summary.py", "campaign/cache.py"}
+"""The modules that read results from files (analysis.json, summaries, the cache): the one place each format is parsed."""
+MAX_RESULT_KEY_READS = 40
+"""String-key reads of results left elsewhere in analysis/, figures/ and campaign/ (tables keyed by set-up, sweep rows)."""
+
+
+def _result_key_reads(tree: ast.AST) -> list[str]:
+    """Reads by string key (``x["count"]``, ``x.get("w_h")``), outside the records' ``from_dict`` readers
+    and the paper's table of reported numbers (``REPORTED["..."]``)."""
+    skip: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef) and node.name == "from_dict":
+            skip.update(id(n) for n in ast.walk(node))
+    found = []
+    for node in ast.walk(tree):
+        target = None if id(node) in skip else _key_read_target(node, loads_only=True)
+        if target is not None and not ast.unparse(target).endswith("REPORTED"):
+            found.append(f"{ast.unparse(node)} (line {node.lineno})")
+    return found
+
+
+def test_analysis_results_are_read_as_records():
+    """Figures, campaign and analysis read the records' attributes; the few string-key reads left are
+    counted (a table by set-up name, a sweep's rows), so that the dicts of before do not come back."""
+    assert sorted(_result_key_reads(ast.parse('g["heads"]["w_h"]; g.get("x"); facts.REPORTED["gamma"]; g["k"] = 1'))) == [
+        "g.get('x') (line 1)",
+        "g['heads'] (line 1)",
+        "g['heads']['w_h'] (line 1)",
+    ]
+    paths = [p for p in SOURCES if p.parent.name in ("analysis", "figures", "campaign") and str(p.relative_to(ROOT)) not in RESULT_READERS]
+    found = {str(p.relative_to(ROOT)): _result_key_reads(ast.parse(p.read_text())) for p in paths}
+    total = sum(map(len, found.values()))
+    assert total <= MAX_RESULT_KEY_READS, {k: v for k, v in found.items() if v}

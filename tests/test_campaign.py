@@ -11,6 +11,7 @@ from lattices import hex_patch
 
 from powdercloud import runs
 from powdercloud.analysis.order import mean_psi6, psi6
+from powdercloud.analysis.record import json_ready
 from powdercloud.analysis.runs import analyze_trajectory
 from powdercloud.campaign import reproduce
 from powdercloud.campaign.summary import load_summary, summary_path, write_summary
@@ -48,7 +49,7 @@ def test_summary_keeps_what_any_reading_needs(tmp_path):
     traj = run.trajectory()
     assert s.key == "case/r03" and path.endswith(".npz")
     full = analyze_trajectory(traj)
-    assert s.analysis["front"]["v_f_over_v_s"] == pytest.approx(list(full["front"]["v_f_over_v_s"]), nan_ok=True)
+    assert s.analysis.measures.front.v_f_over_v_s == pytest.approx(list(full.measures.front.v_f_over_v_s), nan_ok=True)
     assert list(s.frames) == sorted({0, 1, 2, 3, 4, 20, 40, 49, *range(5, 101, 5)})  # t = 0, the early frames, the samples, the snapshots
     scale = max(np.abs(f.velocities).max() for f in traj.frames)
     for i, k in enumerate(s.frames):
@@ -249,4 +250,5 @@ def test_a_rebuilt_report_reads_its_measurements_and_rows_back(campaign, monkeyp
         run=False,
     )
     first = json.loads((root / "docs" / "report.json").read_text())
-    assert again.report is not None and json.loads(json.dumps(again.report, default=str))["rows"] == first["rows"]
+    assert again.report is not None
+    assert json.loads(json.dumps(json_ready(again.report), default=str))["rows"] == first["rows"]  # NaN written as null

@@ -81,13 +81,11 @@ def test_a_3d_run_from_the_command_line(tmp_path):
 
 def test_3d_snapshots_and_movie(tmp_path):
     from powdercloud.figures.clouds import fig_cloud_snapshots
+    from powdercloud.figures.kit import Snapshot
     from powdercloud.figures.movie import render_cloud_movie
 
     config = setups.cap(300, seed=1)
-    snaps = [
-        {"positions": config.positions + [dx, 0, 0], "radii": config.radii, "time": t, "head": config.positions[:, 2] < 5}
-        for dx, t in ((0.0, 0.0), (30.0, 1e-3))
-    ]
+    snaps = [Snapshot(config.positions + [dx, 0, 0], config.radii, t, head=config.positions[:, 2] < 5) for dx, t in ((0.0, 0.0), (30.0, 1e-3))]
     fig_cloud_snapshots(snaps, tmp_path / "snap", a_p=5e-3)
     assert (tmp_path / "snap.png").stat().st_size > 10_000
     frames = np.stack([config.positions + [dx, 0, 0] for dx in (0.0, 5.0, 10.0)])

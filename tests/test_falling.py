@@ -136,24 +136,25 @@ def test_a_dispersed_cloud_has_no_fall():
     scattered = rng.uniform(-2000.0, 2000.0, size=(1500, 3))  # ~35 a_p apart: no core particles
     frames = [ball, ball - [0.0, 0.0, 50.0], scattered]
     series = falling.falling_series(np.arange(3.0), frames, 25.0, 1.0)
-    assert series["clouds"].tolist() == [1.0, 1.0, 0.0]
-    assert series["fall"][:2] == pytest.approx([0.0, 2.0]) and math.isnan(series["fall"][2])
-    assert math.isnan(series["speed"][2]) and series["leaked"][2] == 1.0
+    assert series.clouds.tolist() == [1.0, 1.0, 0.0]
+    assert series.fall[:2] == pytest.approx([0.0, 2.0]) and math.isnan(series.fall[2])
+    assert math.isnan(series.speed[2]) and series.leaked[2] == 1.0 and series.radius0 == 25.0
 
 
 def test_an_event_needs_its_condition_at_consecutive_samples():
     t = np.arange(10.0)
-    series = {
-        "times": t,
-        "fall": 10 * t,
-        "axis_fraction": np.array([1, 0.4, 1, 1, 0.4, 0.3, 0.2, 0.1, 0.1, 0.1]),
-        "clouds": np.array([1, 1, 2, 1, 1, 2, 2, 1, 2, 2.0]),
-    }
-    ev = falling.falling_events(series)
+    clouds = np.array([1, 1, 2, 1, 1, 2, 2, 1, 2, 2.0])
+    axis = np.array([1, 0.4, 1, 1, 0.4, 0.3, 0.2, 0.1, 0.1, 0.1])
+
+    def series(clouds):
+        nothing = np.zeros(10)
+        return falling.FallingSeries(t, 10 * t, nothing, nothing, clouds, nothing, axis, 1.0, falling.FallingEvents(*[math.nan] * 4))
+
+    ev = falling.falling_events(series(clouds))
     assert (ev.torus_time, ev.torus_fall) == (4.0, 40.0)  # the lone 0.4 at t = 1 decides nothing
     assert math.isnan(ev.breakup_time) and math.isnan(ev.breakup_fall)  # never 3 samples in a row
-    series["clouds"][7] = 2
-    assert falling.falling_events(series).breakup_fall == 50.0
+    clouds[7] = 2
+    assert falling.falling_events(series(clouds)).breakup_fall == 50.0
 
 
 def test_positions_must_be_3d():
@@ -180,7 +181,7 @@ def test_a_cloud_falls_at_the_hadamard_rybczynski_speed(fallen):
     excluded volume (an independent closed form), to the scatter of one packing."""
     traj, reference = fallen
     result = analyze_trajectory(traj)
-    measured = result["falling"]["speed"]
+    measured = result.falling.speed
     assert np.all(np.abs(measured / reference - 1) < 0.08)
     obs = run_observables(result)
     assert obs["fall_speed"] == pytest.approx(measured[0], rel=0.05)

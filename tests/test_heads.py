@@ -137,9 +137,9 @@ def test_crescent_measures_back_its_width_and_thickness(r_in, r_out, half):
     # the inner forefront is the rearmost particle of a 4 a_p bin, up to 4 a_p off the centre line, where
     # the concave edge has sagged back by at most 4^2 / (2 r_in) < 0.5 a_p
     assert shape.l_h == pytest.approx(r_out - r_in, abs=0.5)
-    inner = pos[shape.targets["inner"]]
+    inner = pos[shape.targets.inner]
     assert np.linalg.norm(inner) == pytest.approx(r_in)
-    assert pos[shape.targets["outer"]].tolist() == pytest.approx([r_out, 0.0])
+    assert pos[shape.targets.outer].tolist() == pytest.approx([r_out, 0.0])
     assert shape.aspect == pytest.approx(shape.w_h / shape.l_h)
 
 
@@ -303,7 +303,7 @@ def test_every_heads_shape_at_once_equals_the_direct_shape():
         for h, shape in enumerate(heads.head_shapes(pos, labels, n)):
             w, l_, (left, right, outer, inner) = _direct_head_shape(pos, np.flatnonzero(labels == h))
             assert (shape.w_h, shape.l_h) == (w, l_)
-            assert shape.targets == {"left": left, "right": right, "outer": outer, "inner": inner}
+            assert shape.targets == (left, right, outer, inner)
 
 
 def test_the_grid_equals_each_setting_alone():

@@ -116,9 +116,9 @@ def test_analysis_under_each_reading_changes_only_what_it_reads():
     base = analyze_trajectory(tr)
     window = analyze_trajectory(tr, readings=Readings(speed_window="sample"))
     edges = analyze_trajectory(tr, readings=Readings(sizes="edges"))
-    assert not np.allclose(base["front"]["v_f_over_v_s"], window["front"]["v_f_over_v_s"], equal_nan=True)
-    np.testing.assert_array_equal(base["heads"]["count"], edges["heads"]["count"])
-    grown = edges["heads"]["w_h"] - base["heads"]["w_h"]
+    assert not np.allclose(base.measures.front.v_f_over_v_s, window.measures.front.v_f_over_v_s, equal_nan=True)
+    np.testing.assert_array_equal(base.slope.heads.count, edges.slope.heads.count)
+    grown = edges.slope.heads.w_h - base.slope.heads.w_h
     ok = np.isfinite(grown)
     assert ok.any() and np.all((grown[ok] > 1.8) & (grown[ok] < 2.2))  # two radii of about one a_p
-    np.testing.assert_array_equal(base["front"]["v_f_over_v_s"], edges["front"]["v_f_over_v_s"])
+    np.testing.assert_array_equal(base.measures.front.v_f_over_v_s, edges.measures.front.v_f_over_v_s)

@@ -294,7 +294,7 @@ def test_a_configuration_built_in_python_runs_resumes_and_is_analysed(tmp_path, 
     for folder in ("resumed", "restarted"):
         runs.resume(tmp_path / folder)
         assert chunks(tmp_path / folder / rf.TRAJECTORY) == chunks(tmp_path / "reference" / rf.TRAJECTORY)
-    assert analyze_runs([tmp_path / "reference"]).groups[0]["n_replicas"] == 1
+    assert analyze_runs([tmp_path / "reference"]).groups[0].n_replicas == 1
     with_forces = runs.plan(EXAMPLES / "obstacle.toml", initial_state=ellipse)
     assert with_forces.config.forces and with_forces.configuration is ellipse and with_forces.config.setup.units == "a_p"
     with pytest.raises(ConfigError, match="overlap"):

@@ -7,6 +7,9 @@ import numpy as np
 import pytest
 
 from powdercloud import setups, simulation
+from powdercloud.analysis import series as S
+from powdercloud.analysis.readings import Readings
+from powdercloud.analysis.results import RunAnalysis, group_analysis
 from powdercloud.analysis.runs import analyze_runs, run_parameters
 from powdercloud.analysis.sweep import as_table, format_table, run_observables, sweep_rows
 from powdercloud.method import Method
@@ -23,10 +26,10 @@ def test_two_points_of_a_theta_sweep_are_never_pooled():
     for theta in (30.0, 60.0):
         p = PhysicalParams(a_p=5e-3, theta_deg=theta)
         runs += [short(setups.circle(n=60, params=p, seed=s), p) for s in (1, 2)]
-    result = analyze_runs(runs).result
-    assert [g["n_replicas"] for g in result["groups"]] == [2, 2]
-    assert result["differing_parameters"] == ["physics.theta_deg"]
-    assert sorted(g["parameters"]["physics.theta_deg"] for g in result["groups"]) == [30.0, 60.0]
+    result = analyze_runs(runs)
+    assert [g.n_replicas for g in result.groups] == [2, 2]
+    assert result.differing_parameters == ["physics.theta_deg"]
+    assert sorted(g.parameters["physics.theta_deg"] for g in result.groups) == [30.0, 60.0]
 
 
 def test_the_method_separates_groups_and_the_seed_does_not():
@@ -34,9 +37,9 @@ def test_the_method_separates_groups_and_the_seed_does_not():
     a, b = (short(setups.circle(n=60, params=p, seed=s), p) for s in (1, 2))
     euler = short(setups.circle(n=60, params=p, seed=3), p, Method(integrator="euler"))
     assert run_parameters(a) == run_parameters(b) != run_parameters(euler)
-    result = analyze_runs([a, b, euler]).result
-    assert sorted(g["n_replicas"] for g in result["groups"]) == [1, 2]
-    assert "method.integrator" in result["differing_parameters"]
+    result = analyze_runs([a, b, euler])
+    assert sorted(g.n_replicas for g in result.groups) == [1, 2]
+    assert "method.integrator" in result.differing_parameters
 
 
 def test_an_ensemble_folder_is_found_member_by_member(tmp_path):
@@ -51,8 +54,8 @@ def test_an_ensemble_folder_is_found_member_by_member(tmp_path):
         )
     found = runs.find_run_folders([tmp_path / "ens"])
     assert [f.relative_to(tmp_path / "ens").parts for f in found] == [("circle-theta-30", "r00"), ("circle-theta-60", "r00")]
-    result = analyze_runs(found).result
-    assert len(result["groups"]) == 2 and result["differing_parameters"] == ["physics.theta_deg"]
+    result = analyze_runs(found)
+    assert len(result.groups) == 2 and result.differing_parameters == ["physics.theta_deg"]
 
 
 @pytest.mark.slow
@@ -86,15 +89,22 @@ def test_analyze_on_an_ensemble_folder_tables_and_draws_each_sweep_point(tmp_pat
     assert float(rows[1]["front_travel"]) > float(rows[0]["front_travel"])
 
 
-def synthetic(v_f, x_front, heads_end=None, w_h=(), aspect=(), phi=None, ratio=None):
-    out = {"front": {"v_f_over_v_s": np.asarray(v_f, float), "x_front": np.asarray(x_front, float)}}
+def synthetic(v_f, x_front, heads_end=None, w_h=(), aspect=(), phi=None, ratio=None) -> RunAnalysis:
+    v_f, x_front = np.asarray(v_f, float), np.asarray(x_front, float)
+    front = S.FrontSeries(np.arange(len(v_f), dtype=float), x_front, v_f, 1)
+    common = (Readings(), front, np.zeros(0), np.zeros(0, dtype=np.int64))
     if heads_end is not None:
-        out["final_heads"] = {"count": heads_end, "w_h": np.asarray(w_h, float)}
-        out["heads"] = {"aspect": np.asarray(aspect, float)}
-    if phi is not None:
-        out["angle"] = {"phi_f": np.asarray(phi, float)}
-        out["thickness"] = {"ratio": np.asarray(ratio, float)}
-    return out
+        none = np.zeros(len(aspect))
+        heads = S.HeadSeries(none.astype(np.int64), none.astype(np.int64), none, none, np.asarray(aspect, float))
+        w = np.asarray(w_h, float)
+        measures: S.RunMeasures = S.SlopeMeasures(*common, heads, S.FinalHeads(heads_end, w, w, np.ones(len(w), dtype=np.int64)))
+    elif phi is not None:
+        phi, ratio = np.asarray(phi, float), np.asarray(ratio, float)
+        angle = S.AngleSeries(np.arange(len(phi), dtype=float), phi, np.full(len(phi), 5))
+        measures = S.SectionMeasures(*common, angle, angle, S.ThicknessSeries(ratio, ratio, ratio))
+    else:
+        measures = S.RunMeasures(*common)
+    return RunAnalysis("circle", "xy", 5e-3, "paper", 1, 1.0, 1.0, {}, None, measures)
 
 
 def test_run_observables_read_what_they_say():
@@ -110,15 +120,10 @@ def test_run_observables_read_what_they_say():
 def test_rows_have_bootstrap_intervals_over_replicas_and_load_as_a_table(monkeypatch):
     import sys
 
-    result = {
-        "groups": [
-            {"setup": "circle", "a_p_mm": 5.0, "kernel": "paper", "n_replicas": 3, "parameters": {"physics.theta_deg": t}} for t in (30.0, 60.0)
-        ],
-        "differing_parameters": ["physics.theta_deg"],
-    }
-    runs_a = [synthetic([v], [0.0, v]) for v in (1.0, 2.0, 3.0)]
-    runs_b = [synthetic([v], [0.0, v]) for v in (7.0, 7.0, 7.0)]
-    rows = sweep_rows(result, [runs_a, runs_b])
+    runs_a = [synthetic([v, v], [0.0, v]) for v in (1.0, 2.0, 3.0)]
+    runs_b = [synthetic([v, v], [0.0, v]) for v in (7.0, 7.0, 7.0)]
+    groups = [group_analysis(runs, "paper", {"physics.theta_deg": t}) for runs, t in ((runs_a, 30.0), (runs_b, 60.0))]
+    rows = sweep_rows(groups, [runs_a, runs_b], ["physics.theta_deg"])
     assert rows[0]["v_f_peak"] == 2.0 and 1.0 <= rows[0]["v_f_peak_low"] < 2.0 < rows[0]["v_f_peak_high"] <= 3.0
     assert rows[1]["v_f_peak_low"] == rows[1]["v_f_peak_high"] == 7.0  # no spread, no width
     monkeypatch.setitem(sys.modules, "pandas", None)  # the fallback without pandas

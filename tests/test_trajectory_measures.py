@@ -90,17 +90,17 @@ def test_si_results_equal_the_analysis_of_the_run(two_runs, readings):
     for run in two_runs:
         result = analyze_trajectory(run.trajectory(), readings=readings)
         fr = front_of(run.path, readings=readings)  # a folder, a Run and a Trajectory all work
-        assert fr.x / fr.a_p == pytest.approx(np.asarray(result["front"]["x_front"]))
-        assert fr.speed_over_v_s[1:] == pytest.approx(np.asarray(result["front"]["v_f_over_v_s"])[1:], rel=1e-9)
-    final = analyze_trajectory(circle.trajectory(), readings=readings)["final_heads"]
+        assert fr.x / fr.a_p == pytest.approx(result.measures.front.x_front)
+        assert fr.speed_over_v_s[1:] == pytest.approx(result.measures.front.v_f_over_v_s[1:], rel=1e-9)
+    final = analyze_trajectory(circle.trajectory(), readings=readings).slope.final_heads
     hs = heads_of(circle, readings=readings)
-    assert hs.count == final["count"]
-    assert sorted(h.w_h / hs.a_p for h in hs.heads) == pytest.approx(sorted(final["w_h"]))
-    assert sorted(h.l_h / hs.a_p for h in hs.heads) == pytest.approx(sorted(final["l_h"]))
-    angle = analyze_trajectory(triangle.trajectory(), readings=readings)["angle"]
+    assert hs.count == final.count
+    assert sorted(h.w_h / hs.a_p for h in hs.heads) == pytest.approx(sorted(final.w_h))
+    assert sorted(h.l_h / hs.a_p for h in hs.heads) == pytest.approx(sorted(final.l_h))
+    angle = analyze_trajectory(triangle.trajectory(), readings=readings).section.angle
     last = frontal_angle_of(triangle.trajectory(), readings=readings)
-    assert last.time == pytest.approx(angle["times"][-1])
-    assert last.phi_f == pytest.approx(angle["phi_f"][-1], nan_ok=True)
+    assert last.time == pytest.approx(angle.times[-1])
+    assert last.phi_f == pytest.approx(angle.phi_f[-1], nan_ok=True)
 
 
 def test_bad_input_is_named(two_runs):

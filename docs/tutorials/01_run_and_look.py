@@ -30,11 +30,11 @@ print(run.describe())
 # The front speed
 # ---------------
 # ``observables.csv`` has one row per frame; each column's unit is in its name.
-from powdercloud.figures import fig_front_speed
+from powdercloud.figures import Curve, fig_front_speed
 
 obs = run.observables()
 print(list(obs))
-curve = {"times": obs["time_s"], "mean": obs["front_speed_over_v_s"], "label": "N = 300"}
+curve = Curve(obs["time_s"], obs["front_speed_over_v_s"], label="N = 300")  # times [s], v_f/v_s
 fig = fig_front_speed([curve], title="circle, a_p = 5 mm")
 
 # %%
@@ -45,7 +45,7 @@ fig = fig_front_speed([curve], title="circle, a_p = 5 mm")
 # the figures take.  The head particles of Eq. 6 (:func:`~powdercloud.analysis.find_heads`, see
 # the tutorial "Analyse in Python") are drawn blue; later panels show the 80 a_p behind the front.
 from powdercloud.analysis import find_heads
-from powdercloud.figures import fig_snapshots
+from powdercloud.figures import Snapshot, fig_snapshots
 
 traj = run.trajectory()
 last = len(traj.frames) - 1
@@ -53,5 +53,5 @@ snapshots = []
 for k in (0, last // 5, last // 2, last):
     positions = traj.frames[k].positions
     head = find_heads(positions).labels >= 0
-    snapshots.append({"positions": positions, "radii": traj.config.radii, "time": traj.times[k], "head": head})
+    snapshots.append(Snapshot(positions, traj.config.radii, traj.times[k], head=head))
 fig = fig_snapshots(snapshots, a_p=traj.params.a_p, behind=80, columns=4)

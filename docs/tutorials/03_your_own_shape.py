@@ -42,14 +42,14 @@ print(config.n, "particles, area fraction", round(fraction, 2))
 # ----------------
 # The particles that started in the leading disk are drawn blue, those of the disk behind orange.
 from powdercloud import PhysicalParams
-from powdercloud.figures import fig_snapshots
+from powdercloud.figures import Snapshot, fig_snapshots
 from powdercloud.simulation import simulate
 
 params = PhysicalParams(a_p=5e-3)
 traj = simulate(config, params, t_end=5e-3, frame_interval=1.25e-3)
 lead = positions[:, 0] > -30
 colors = np.where(lead, "tab:blue", "tab:orange")
-snapshots = [{"positions": traj.frames[k].positions, "radii": config.radii, "time": traj.times[k], "colors": colors} for k in (0, 2, 4)]
+snapshots = [Snapshot(traj.frames[k].positions, config.radii, traj.times[k], colours=colors) for k in (0, 2, 4)]
 fig = fig_snapshots(snapshots, a_p=params.a_p, columns=3)
 
 # %%

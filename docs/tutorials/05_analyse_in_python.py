@@ -63,9 +63,8 @@ for k, (h, r) in enumerate(zip(found.heads, found.reduced().heads)):
 # The figure of Fig. 8 draws the detection itself, from the pure functions on the frame in a_p.
 last = circle.frames[-1].positions  # [a_p]: circle.positions[-1] / a_p
 by_n_prime, by_n = find_heads(last), find_heads(last, index="n")
-shapes = measure_heads(last, by_n_prime)
-targets = [dict(s.targets, w_h=s.w_h, l_h=s.l_h) for s in shapes]
-fig = fig8_heads(last, circle.config.radii, by_n.labels >= 0, by_n_prime.labels >= 0, targets, a_p=a_p, behind=60)
+shapes = measure_heads(last, by_n_prime)  # each head's HeadShape: w_h, l_h [a_p] and its four target particles
+fig = fig8_heads(last, circle.config.radii, by_n.labels >= 0, by_n_prime.labels >= 0, shapes, a_p=a_p, behind=60)
 
 # %%
 # The frontal angle

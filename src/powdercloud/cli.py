@@ -524,8 +524,8 @@ def analyze(
         target = out or (folders[0] / "analysis" if len(folders) == 1 else Path("analysis"))
         log.info("analysing %d run(s) into %s", len(folders), target)
         result = report_runs(folders, target, figures=not no_figures, progress=not quiet)
-        if len(result["groups"]) > 1:
-            typer.echo(format_table(result["table"], swept(result)))
+        if len(result.groups) > 1:
+            typer.echo(format_table(result.table, swept(result.differing_parameters)))
         typer.echo(f"wrote {target / 'analysis.json'}, {target / 'sweep.csv'}" + ("" if no_figures else " and the figures"))
 
 

@@ -14,11 +14,17 @@ from .angle import FrontalAngle, Thickness, frontal_angle, surface_chain, thickn
 from .front import forefront_index, front_position, front_positions, front_speed, normalized_front_speed, relative_velocities
 from .heads import HeadDetection, HeadShape, density_indices, find_heads, head_shape, measure_heads
 from .replicas import Band, ensemble_band, mean_std, sample_times
-from .runs import RunsAnalysis, analyze_runs
+from .results import AnalysisFile, GroupAnalysis, RunAnalysis, read_analysis
+from .runs import RunsAnalysis, analyze_runs, analyze_trajectory
 from .trajectory import front_of, frontal_angle_of, heads_of, thickness_of
 
 __all__ = [
+    "AnalysisFile",
     "Band",
+    "GroupAnalysis",
+    "RunAnalysis",
+    "analyze_trajectory",
+    "read_analysis",
     "FrontalAngle",
     "HeadDetection",
     "HeadShape",

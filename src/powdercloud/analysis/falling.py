@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from .heads import group_components
+from .record import Record
 
 __all__ = [
     "LINK_SPACINGS",
@@ -54,6 +55,7 @@ __all__ = [
     "cloud_shape",
     "falling_series",
     "FallingEvents",
+    "FallingSeries",
     "falling_events",
 ]
 
@@ -183,7 +185,56 @@ def cloud_shape(positions: ArrayLike, radius0: float) -> CloudShape:
     return CloudShape(cloud.mean(axis=0), 1.0 - len(cloud) / n, major, aspect, share / _BALL_AXIS_SHARE)
 
 
-def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: float, v_s: float) -> dict[str, NDArray[np.float64]]:
+@dataclass(frozen=True)
+class FallingEvents(Record):
+    """When the torus formed and the cloud broke up (NaN: not within the run).
+
+    Attributes
+    ----------
+    torus_time, breakup_time : float
+        In the units of the series' times.
+    torus_fall, breakup_fall : float
+        The fall distance then [R0].
+    """
+
+    torus_time: float
+    torus_fall: float
+    breakup_time: float
+    breakup_fall: float
+
+
+@dataclass(frozen=True)
+class FallingSeries(Record):
+    """A falling cloud measured at every frame, and its events.
+
+    Attributes
+    ----------
+    times : ndarray
+        [s] (or the unit given)
+    fall : ndarray
+        The descent of the major clusters' centroid since the first frame [R0]; NaN where no major
+        cluster is left (the cloud has dispersed).
+    speed : ndarray
+        Its rate (central differences inside, one-sided at the ends), in the speed unit given.
+    leaked, clouds, aspect, axis_fraction : ndarray
+        The share leaked, the number of major clusters, their aspect ratio and axis fraction.
+    radius0 : float
+        The initial radius R0 [a_p].
+    events : FallingEvents
+    """
+
+    times: NDArray[np.float64]
+    fall: NDArray[np.float64]
+    speed: NDArray[np.float64]
+    leaked: NDArray[np.float64]
+    clouds: NDArray[np.float64]
+    aspect: NDArray[np.float64]
+    axis_fraction: NDArray[np.float64]
+    radius0: float
+    events: FallingEvents
+
+
+def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: float, v_s: float) -> FallingSeries:
     """The cloud's measurements at every frame.
 
     Parameters
@@ -211,42 +262,19 @@ def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: fl
     z = np.array([s.centre[2] if s.major else np.nan for s in shapes])
     fall = (z[0] - z) / radius0
     speed = -np.gradient(z, t) / v_s if len(t) > 1 else np.full(len(t), np.nan)
-    return {
-        "times": t,
-        "fall": fall,
-        "speed": speed,
-        "leaked": np.array([s.leaked for s in shapes]),
-        "clouds": np.array([len(s.major) for s in shapes], dtype=np.float64),
-        "aspect": np.array([s.aspect for s in shapes]),
-        "axis_fraction": np.array([s.axis_fraction for s in shapes]),
-    }
+    clouds = np.array([len(s.major) for s in shapes], dtype=np.float64)
+    axis = np.array([s.axis_fraction for s in shapes])
+    leaked, aspect = np.array([s.leaked for s in shapes]), np.array([s.aspect for s in shapes])
+    return FallingSeries(t, fall, speed, leaked, clouds, aspect, axis, float(radius0), _events(t, fall, axis, clouds))
 
 
-def initial_speed(series: dict[str, NDArray[np.float64]], distance: float = INITIAL_FALL) -> float:
+def initial_speed(series: FallingSeries, distance: float = INITIAL_FALL) -> float:
     """The mean speed of a :func:`falling_series` over the frames within ``distance`` R0 of the start
     (at least the first two), in the series' speed unit."""
-    fall, speed = np.asarray(series["fall"]), np.asarray(series["speed"])
+    fall, speed = series.fall, series.speed
     take = fall <= distance
     take[:2] = True
     return float(np.nanmean(speed[take]))
-
-
-@dataclass(frozen=True)
-class FallingEvents:
-    """When the torus formed and the cloud broke up (NaN: not within the run).
-
-    Attributes
-    ----------
-    torus_time, breakup_time : float
-        In the units of the series' times.
-    torus_fall, breakup_fall : float
-        The fall distance then [R0].
-    """
-
-    torus_time: float
-    torus_fall: float
-    breakup_time: float
-    breakup_fall: float
 
 
 def _first_persistent(condition: NDArray[np.bool_]) -> int | None:
@@ -258,11 +286,14 @@ def _first_persistent(condition: NDArray[np.bool_]) -> int | None:
     return None
 
 
-def falling_events(series: dict[str, NDArray[np.float64]]) -> FallingEvents:
-    """The torus and the breakup of a :func:`falling_series`, by the module's rules."""
-    t, fall = series["times"], series["fall"]
-    out = []
-    for condition in (series["axis_fraction"] < TORUS_AXIS_FRACTION, series["clouds"] >= 2):
+def _events(t: NDArray[np.float64], fall: NDArray[np.float64], axis_fraction: NDArray[np.float64], clouds: NDArray[np.float64]) -> FallingEvents:
+    out: list[float] = []
+    for condition in (axis_fraction < TORUS_AXIS_FRACTION, clouds >= 2):
         k = _first_persistent(condition)
         out += [math.nan, math.nan] if k is None else [float(t[k]), float(fall[k])]
     return FallingEvents(*out)
+
+
+def falling_events(series: FallingSeries) -> FallingEvents:
+    """The torus and the breakup of a :func:`falling_series`, by the module's rules."""
+    return _events(series.times, series.fall, series.axis_fraction, series.clouds)

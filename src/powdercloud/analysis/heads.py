@@ -35,7 +35,7 @@ and y across it.  The rules, with their reasons, are in docs/model.md; in short:
    forefront is the one of largest x among the bins of the central half of the head's width (the
    horn tips and rounded ends, where front and rear edges meet, are left out).  l_h is the x of the
    outer forefront minus the x of the inner forefront.  Both are distances between particle
-   centres, in a_p (:mod:`.headshape`).
+   centres, in a_p (:mod:`~powdercloud.analysis.headshape`).
 """
 
 from __future__ import annotations

@@ -14,11 +14,12 @@ every head of a configuration at once.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["PROFILE_BIN", "HeadShape", "head_shape", "head_shapes", "bins", "plane_positions", "as_index"]
+__all__ = ["PROFILE_BIN", "Targets", "HeadShape", "head_shape", "head_shapes", "bins", "plane_positions", "as_index"]
 
 PROFILE_BIN = 4.0
 """Width of the lateral bins of the front and rear edges [a_p]: the counting radius of Eq. 6 (two
@@ -48,6 +49,19 @@ def bins(y: NDArray[np.float64], origin: float | NDArray[np.float64], width: flo
     return np.floor((y - origin) / width).astype(np.int64)
 
 
+class Targets(NamedTuple):
+    """The four target particles of a head (Fig. 8c), indices into the positions."""
+
+    left: int
+    """Smallest y."""
+    right: int
+    """Largest y."""
+    outer: int
+    """The forefront of the outer edge (largest x)."""
+    inner: int
+    """The forefront of the inner edge."""
+
+
 @dataclass(frozen=True)
 class HeadShape:
     """Size of one head (Fig. 8c), distances between particle centres [a_p].
@@ -58,16 +72,16 @@ class HeadShape:
         Width: y of the outermost particle on one side minus that on the other.
     l_h : float
         Layer thickness: x of the outer forefront minus x of the inner forefront.
-    targets : dict
-        The four target particles (indices into the positions): ``"left"`` (smallest y), ``"right"``
-        (largest y), ``"outer"`` (forefront of the outer edge), ``"inner"`` (forefront of the inner edge).
+    targets : Targets
+        The four target particles (indices into the positions): ``left`` (smallest y), ``right``
+        (largest y), ``outer`` (forefront of the outer edge), ``inner`` (forefront of the inner edge).
     n_particles : int
         Number of particles in the head.
     """
 
     w_h: float
     l_h: float
-    targets: dict
+    targets: Targets
     n_particles: int
 
     @property
@@ -134,7 +148,7 @@ def head_shapes(positions: ArrayLike, labels: ArrayLike, n_heads: int, bin_width
         HeadShape(
             w_h=float(width[k]),
             l_h=float(pos[outer[k], 0] - pos[inner[k], 0]),
-            targets={"left": int(left[k]), "right": int(right[k]), "outer": int(outer[k]), "inner": int(inner[k])},
+            targets=Targets(int(left[k]), int(right[k]), int(outer[k]), int(inner[k])),
             n_particles=int(size[k]),
         )
         for k in range(n_heads)

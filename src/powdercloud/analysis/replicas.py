@@ -18,11 +18,13 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..facts import SAMPLES
+from .record import Record
 
 __all__ = ["sample_times", "nearest_frames", "mean_std", "common_grid", "Band", "ensemble_band", "pooled"]
 
@@ -86,17 +88,16 @@ def common_grid(times_list: Sequence[ArrayLike]) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True)
-class Band:
-    """Mean ± standard deviation of a quantity across replicas on a common time grid."""
+class Band(Record):
+    """Mean ± standard deviation of a quantity across replicas on a common time grid (``count``: the
+    replicas with a finite value at each time)."""
 
     times: NDArray[np.float64]
     mean: NDArray[np.float64]
     std: NDArray[np.float64]
     count: NDArray[np.int64]
 
-    def to_dict(self) -> dict:
-        """Plain lists, for JSON."""
-        return {k: np.asarray(getattr(self, k)).tolist() for k in ("times", "mean", "std", "count")}
+    INTS: ClassVar[tuple[str, ...]] = ("count",)
 
 
 def ensemble_band(times_list: list[ArrayLike], values_list: list[ArrayLike], ddof: int = 1) -> Band:

@@ -17,7 +17,7 @@ of readings and answers :meth:`RunMeasurements.under`.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -27,6 +27,7 @@ from .. import facts
 from . import angle as angle_mod
 from . import front, heads, replicas
 from .readings import DEFAULT, HEAD_OPTIONS, SPEED_OPTIONS, Readings, speed_half_window
+from .record import Record
 
 __all__ = [
     "EARLY_FRACTION",
@@ -58,27 +59,7 @@ def _array(values: Any, dtype: Any = np.float64) -> NDArray:
 
 
 @dataclass(frozen=True)
-class _Record:
-    """A record of arrays: to and from JSON-ready dicts (the cache and analysis.json)."""
-
-    INTS: ClassVar[tuple[str, ...]] = ()
-    """The fields that are arrays of integers (the other arrays are of floats)."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return {f.name: (v.tolist() if isinstance(v := getattr(self, f.name), np.ndarray) else v) for f in fields(self)}
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> Any:
-        def value(name: str, v: Any) -> Any:
-            if not isinstance(v, list):
-                return v
-            return _array([np.nan if x is None else x for x in v], np.int64 if name in cls.INTS else np.float64)
-
-        return cls(**{f.name: value(f.name, data[f.name]) for f in fields(cls)})
-
-
-@dataclass(frozen=True)
-class FrontSeries(_Record):
+class FrontSeries(Record):
     """The front at every frame.
 
     Attributes
@@ -100,7 +81,7 @@ class FrontSeries(_Record):
 
 
 @dataclass(frozen=True)
-class HeadSeries(_Record):
+class HeadSeries(Record):
     """The heads at the sample times (plane of the slope, Fig. 9a).
 
     Attributes
@@ -123,7 +104,7 @@ class HeadSeries(_Record):
 
 
 @dataclass(frozen=True)
-class FinalHeads(_Record):
+class FinalHeads(Record):
     """Every head of the last frame (§4.2: "at the end of the simulations"; Fig. 9b).
 
     Attributes
@@ -143,7 +124,7 @@ class FinalHeads(_Record):
 
 
 @dataclass(frozen=True)
-class AngleSeries(_Record):
+class AngleSeries(Record):
     """The frontal angle φ_f (Fig. 10) at some frames.
 
     Attributes
@@ -164,7 +145,7 @@ class AngleSeries(_Record):
 
 
 @dataclass(frozen=True)
-class ThicknessSeries(_Record):
+class ThicknessSeries(Record):
     """Head and tail thickness at the sample times (§3.3) [a_p], and their ratio."""
 
     head: NDArray[np.float64]
@@ -173,7 +154,7 @@ class ThicknessSeries(_Record):
 
 
 @dataclass(frozen=True)
-class RunMeasures:
+class RunMeasures(Record):
     """One run measured under one reading: what every plane has.
 
     Attributes
@@ -190,6 +171,8 @@ class RunMeasures:
     front: FrontSeries
     sample_times: NDArray[np.float64]
     sample_frames: NDArray[np.int64]
+
+    INTS: ClassVar[tuple[str, ...]] = ("sample_frames",)
 
 
 @dataclass(frozen=True)
@@ -357,7 +340,7 @@ def head_size(shape: heads.HeadShape, radii: NDArray, readings: Readings = DEFAU
     if readings.sizes == "centres":
         return shape.w_h, shape.l_h
     t = shape.targets
-    return shape.w_h + radii[t["left"]] + radii[t["right"]], shape.l_h + radii[t["outer"]] + radii[t["inner"]]
+    return shape.w_h + radii[t.left] + radii[t.right], shape.l_h + radii[t.outer] + radii[t.inner]
 
 
 def _head_measures(frames: FrameSet, sample_frames: NDArray[np.int64], keys: Sequence[Readings]) -> dict:

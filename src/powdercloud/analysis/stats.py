@@ -15,12 +15,25 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import special
 
-__all__ = ["gaussian_fit", "linear_fit", "skewness", "normal_distance", "pooled_normality", "lilliefors_critical", "LILLIEFORS_SIZES"]
+from .record import Record
+
+__all__ = [
+    "GaussianFit",
+    "LinearFit",
+    "gaussian_fit",
+    "linear_fit",
+    "skewness",
+    "normal_distance",
+    "pooled_normality",
+    "lilliefors_critical",
+    "LILLIEFORS_SIZES",
+]
 
 LILLIEFORS_SIZES = (4, 5, 6, 8, 10, 13, 16, 20, 25, 30, 40, 50, 70, 100, 140, 200, 280, 400, 560, 800, 1000)
 """The sample sizes at which :func:`lilliefors_critical` simulates, interpolating between them."""
@@ -28,28 +41,45 @@ LILLIEFORS_DRAWS = 20_000
 """Simulated Gaussian samples per size."""
 
 
-def gaussian_fit(values: ArrayLike) -> dict:
-    """Maximum-likelihood Gaussian (mean, sample standard deviation) of ``values``."""
+@dataclass(frozen=True)
+class GaussianFit(Record):
+    """A Gaussian fitted to values: their mean and sample standard deviation, and their number."""
+
+    mean: float
+    std: float
+    n: int
+
+
+@dataclass(frozen=True)
+class LinearFit(Record):
+    """A least-squares line y = slope x + intercept, and the slope of the line through the origin."""
+
+    slope: float
+    intercept: float
+    slope_through_origin: float
+    n: int
+
+
+def gaussian_fit(values: ArrayLike) -> GaussianFit:
+    """Maximum-likelihood Gaussian (mean, sample standard deviation) of the finite ``values``."""
     v = np.asarray(values, dtype=np.float64)
     v = v[np.isfinite(v)]
     if len(v) == 0:
-        return {"mean": float("nan"), "std": float("nan"), "n": 0}
-    return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0, "n": int(len(v))}
+        return GaussianFit(math.nan, math.nan, 0)
+    return GaussianFit(float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0, int(len(v)))
 
 
-def linear_fit(x: ArrayLike, y: ArrayLike) -> dict:
-    """Least-squares line y = slope x + intercept (slope through the origin too)."""
+def linear_fit(x: ArrayLike, y: ArrayLike) -> LinearFit:
+    """Least-squares line y = slope x + intercept (slope through the origin too), of the finite pairs."""
     x = np.asarray(x, float)
     y = np.asarray(y, float)
     ok = np.isfinite(x) & np.isfinite(y)
     x, y = x[ok], y[ok]
-    out = {"slope": float("nan"), "intercept": float("nan"), "slope_through_origin": float("nan"), "n": int(len(x))}
-    if len(x) >= 1 and np.any(x != 0):
-        out["slope_through_origin"] = float(np.dot(x, y) / np.dot(x, x))
+    through = float(np.dot(x, y) / np.dot(x, x)) if len(x) >= 1 and np.any(x != 0) else math.nan
+    slope = intercept = math.nan
     if len(x) >= 2 and np.ptp(x) > 0:
-        slope, intercept = np.polyfit(x, y, 1)
-        out.update(slope=float(slope), intercept=float(intercept))
-    return out
+        slope, intercept = (float(v) for v in np.polyfit(x, y, 1))
+    return LinearFit(slope, intercept, through, int(len(x)))
 
 
 def _rows(samples: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64]]:
@@ -72,7 +102,7 @@ def skewness(samples: ArrayLike) -> NDArray[np.float64]:
 
 
 def normal_distance(samples: ArrayLike) -> NDArray[np.float64]:
-    """The Kolmogorov distance sup |F_n − Φ((x − mean)/sd)| of each row of ``samples`` (shape (..., M),
+    """The Kolmogorov distance ``sup |F_n − Φ((x − mean)/sd)|`` of each row of ``samples`` (shape (..., M),
     NaN entries left out) to the Gaussian of its own mean and standard deviation (ddof 1), as
     ``scipy.stats.kstest(row, "norm", args=(mean, sd))``; NaN for rows of fewer than 3 values."""
     x, ok, n = _rows(samples)

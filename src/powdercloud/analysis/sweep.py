@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 
 from .falling import initial_speed
+from .results import GroupAnalysis, RunAnalysis
+from .series import SectionMeasures, SlopeMeasures
 from .verdicts import bootstrap
 
 __all__ = ["OBSERVABLES", "run_observables", "swept", "sweep_rows", "as_table", "write_csv", "format_table"]
@@ -71,31 +73,30 @@ def _mean_from(values: Any, fraction: float) -> float:
     return float(v.mean()) if len(v) else math.nan
 
 
-def run_observables(analysis: Mapping[str, Any]) -> dict[str, float]:
-    """The observables of one run (:data:`OBSERVABLES`) from its
-    :func:`~powdercloud.analysis.runs.analyze_trajectory` result; NaN where the run's plane has none."""
+def run_observables(analysis: RunAnalysis) -> dict[str, float]:
+    """The observables of one run (:data:`OBSERVABLES`) from its :class:`~.results.RunAnalysis`; NaN
+    where the run's plane has none."""
     out = dict.fromkeys(OBSERVABLES, math.nan)
-    if "falling" not in analysis:  # a cloud in unbounded fluid has no front down a slope
-        front = analysis["front"]
-        v_f = np.asarray(front["v_f_over_v_s"], dtype=np.float64)
-        x = np.asarray(front["x_front"], dtype=np.float64)
+    m = analysis.measures
+    if analysis.falling is None:  # a cloud in unbounded fluid has no front down a slope
+        v_f, x = m.front.v_f_over_v_s, m.front.x_front
         out["v_f_peak"] = float(np.nanmax(v_f)) if np.isfinite(v_f).any() else math.nan
         out["v_f_end"] = _last_finite(v_f)
         out["front_travel"] = float(x[-1] - x[0]) if len(x) else math.nan
-    if "final_heads" in analysis:
-        fin = analysis["final_heads"]
-        out["heads_end"] = float(fin["count"])
-        out["w_h_end"] = float(np.mean(fin["w_h"])) if len(fin["w_h"]) else math.nan
-        out["aspect_late"] = _mean_from(analysis["heads"]["aspect"], 0.25)
-    if "angle" in analysis:
-        out["phi_f_late"] = _mean_from(analysis["angle"]["phi_f"][1:], 0.5)  # [0] is t = 0
-        out["thickness_end"] = _last_finite(analysis["thickness"]["ratio"])
-    if "falling" in analysis:
-        fall = analysis["falling"]
+    if isinstance(m, SlopeMeasures):
+        fin = m.final_heads
+        out["heads_end"] = float(fin.count)
+        out["w_h_end"] = float(np.mean(fin.w_h)) if len(fin.w_h) else math.nan
+        out["aspect_late"] = _mean_from(m.heads.aspect, 0.25)
+    if isinstance(m, SectionMeasures):
+        out["phi_f_late"] = _mean_from(m.angle.phi_f[1:], 0.5)  # [0] is t = 0
+        out["thickness_end"] = _last_finite(m.thickness.ratio)
+    if analysis.falling is not None:
+        fall = analysis.falling
         out["fall_speed"] = initial_speed(fall)
-        out["leaked_end"] = _last_finite(fall["leaked"])
-        out["torus_fall"] = float(fall["events"]["torus_fall"])
-        out["breakup_fall"] = float(fall["events"]["breakup_fall"])
+        out["leaked_end"] = _last_finite(fall.leaked)
+        out["torus_fall"] = float(fall.events.torus_fall)
+        out["breakup_fall"] = float(fall.events.breakup_fall)
     return out
 
 
@@ -104,23 +105,23 @@ def _nanmean(values: Sequence[float]) -> float:
     return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else math.nan
 
 
-def sweep_rows(result: Mapping[str, Any], per_group: Sequence[Sequence[Mapping[str, Any]]]) -> list[dict[str, Any]]:
+def sweep_rows(groups: Sequence[GroupAnalysis], per_group: Sequence[Sequence[RunAnalysis]], differing: Sequence[str]) -> list[dict[str, Any]]:
     """One row per group: ``setup``, ``a_p_mm``, ``kernel``, ``n_replicas``, each differing parameter
     under its dotted name (:func:`swept`), and per observable ``<name>`` (the mean over replicas), ``<name>_low`` and
     ``<name>_high`` (its 95 % bootstrap interval over replicas; NaN with one replica).
 
     Parameters
     ----------
-    result : mapping
-        :attr:`powdercloud.analysis.runs.RunsAnalysis.result` (its ``groups`` and
-        ``differing_parameters``).
-    per_group : sequence of sequences
-        The replicas' analyses of each group, in the order of ``result["groups"]``.
+    groups : sequence of GroupAnalysis
+    per_group : sequence of sequences of RunAnalysis
+        The replicas' analyses of each group, in the order of ``groups``.
+    differing : sequence of str
+        The parameters in which the groups differ.
     """
     rows = []
-    for group, analyses in zip(result["groups"], per_group, strict=True):
-        row: dict[str, Any] = {"setup": group["setup"], "a_p_mm": group["a_p_mm"], "kernel": group["kernel"], "n_replicas": group["n_replicas"]}
-        row.update({name: group["parameters"].get(name) for name in swept(result)})
+    for group, analyses in zip(groups, per_group, strict=True):
+        row: dict[str, Any] = {"setup": group.setup, "a_p_mm": group.a_p_mm, "kernel": group.kernel, "n_replicas": group.n_replicas}
+        row.update({name: group.parameters.get(name) for name in swept(differing)})
         values = [run_observables(a) for a in analyses]
         for name in OBSERVABLES:
             est = bootstrap([v[name] for v in values], _nanmean)
@@ -129,10 +130,10 @@ def sweep_rows(result: Mapping[str, Any], per_group: Sequence[Sequence[Mapping[s
     return rows
 
 
-def swept(result: Mapping[str, Any]) -> list[str]:
+def swept(differing: Sequence[str]) -> list[str]:
     """The parameters in which the groups differ, less those the rows name anyway (the set-up and
     a_p, given as ``setup`` and ``a_p_mm``)."""
-    return [name for name in result["differing_parameters"] if name not in ("setup", "physics.a_p")]
+    return [name for name in differing if name not in ("setup", "physics.a_p")]
 
 
 def _columns(rows: Sequence[Mapping[str, Any]]) -> list[str]:

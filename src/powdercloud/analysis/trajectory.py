@@ -25,13 +25,14 @@ from __future__ import annotations
 import dataclasses
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar, TypeVar, Union
+from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple, TypeVar, Union
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import angle as angle_mod
 from . import heads
+from .headshape import Targets
 from .readings import DEFAULT, Readings
 from .runs import forefronts, load_trajectory
 from .series import front_series, head_size
@@ -119,14 +120,14 @@ class Head:
     w_h, l_h : float
         Width and layer thickness [m], between the target particles' centres or to their edges
         as the readings say.
-    targets : dict
+    targets : Targets
         The four target particles: ``"left"``, ``"right"``, ``"outer"``, ``"inner"`` (indices).
     """
 
     particles: NDArray[np.int64]
     w_h: float
     l_h: float
-    targets: dict
+    targets: Targets
 
     @property
     def aspect(self) -> float:
@@ -237,7 +238,7 @@ def _trajectory(run: Runlike) -> Trajectory:
     return traj
 
 
-def _frame(run: Runlike, frame: int, plane: str) -> tuple[Trajectory, float, NDArray[np.float64], dict[str, float]]:
+def _frame(run: Runlike, frame: int, plane: str) -> tuple[Trajectory, float, NDArray[np.float64], _Units]:
     """The run's trajectory, the time [s] and positions [a_p] of one of its frames (negative from
     the end), checked against the plane the measurement is made in, and its units."""
     traj = _trajectory(run)
@@ -250,8 +251,14 @@ def _frame(run: Runlike, frame: int, plane: str) -> tuple[Trajectory, float, NDA
     return traj, float(f.time * traj.params.time_unit), np.asarray(f.positions, dtype=np.float64), _units(traj)
 
 
-def _units(traj) -> dict[str, float]:
-    return {"a_p": float(traj.params.a_p), "v_s": float(traj.params.v_s)}
+class _Units(NamedTuple):
+    a_p: float
+    v_s: float
+
+
+def _units(traj) -> _Units:
+    """The run's a_p [m] and v_s [m/s] (the results' ``a_p`` and ``v_s``)."""
+    return _Units(float(traj.params.a_p), float(traj.params.v_s))
 
 
 def front_of(run: Runlike, *, readings: Readings = DEFAULT) -> Front:
@@ -274,9 +281,9 @@ def front_of(run: Runlike, *, readings: Readings = DEFAULT) -> Front:
     units = _units(traj)
     times = np.asarray(traj.times, dtype=np.float64)
     positions = [np.asarray(f.positions, dtype=np.float64) for f in traj.frames]
-    x = forefronts(positions, np.asarray(traj.config.radii, dtype=np.float64), traj.config.plane, readings) * units["a_p"]
+    x = forefronts(positions, np.asarray(traj.config.radii, dtype=np.float64), traj.config.plane, readings) * units.a_p
     speed = front_series(times, x, 1.0, readings)  # over a unit speed of 1 m/s: v_f [m/s]
-    return Front(times=times, x=x, speed=speed, **units)
+    return Front(times=times, x=x, speed=speed, **units._asdict())
 
 
 def heads_of(run: Runlike, frame: int = -1, *, readings: Readings = DEFAULT) -> Heads:
@@ -302,9 +309,9 @@ def heads_of(run: Runlike, frame: int = -1, *, readings: Readings = DEFAULT) -> 
     found = []
     for members, shape in zip(det.heads, heads.measure_heads(pos, det)):
         w, l_ = head_size(shape, radii, readings)
-        found.append(Head(np.asarray(members, dtype=np.int64), w * units["a_p"], l_ * units["a_p"], dict(shape.targets)))
+        found.append(Head(np.asarray(members, dtype=np.int64), w * units.a_p, l_ * units.a_p, shape.targets))
     found.sort(key=lambda h: -len(h.particles))
-    return Heads(time=time, heads=tuple(found), n_head_particles=int(det.n_head_particles), **units)
+    return Heads(time=time, heads=tuple(found), n_head_particles=int(det.n_head_particles), **units._asdict())
 
 
 def frontal_angle_of(run: Runlike, frame: int = -1, *, readings: Readings = DEFAULT) -> Angle:
@@ -330,9 +337,9 @@ def frontal_angle_of(run: Runlike, frame: int = -1, *, readings: Readings = DEFA
         time=time,
         phi_f=float(fa.phi_f),
         chain=np.asarray(fa.chain, dtype=np.int64),
-        centre=np.asarray(fa.centre, dtype=np.float64) * units["a_p"],
+        centre=np.asarray(fa.centre, dtype=np.float64) * units.a_p,
         direction=np.asarray(fa.direction),
-        **units,
+        **units._asdict(),
     )
 
 
@@ -353,4 +360,4 @@ def thickness_of(run: Runlike, frame: int = -1) -> Thickness:
     """
     traj, time, pos, units = _frame(run, frame, "xz")
     th = angle_mod.thickness_ratio(pos, np.asarray(traj.config.radii, dtype=np.float64))
-    return Thickness(time=time, head=th.head * units["a_p"], tail=th.tail * units["a_p"], **units)
+    return Thickness(time=time, head=th.head * units.a_p, tail=th.tail * units.a_p, **units._asdict())

@@ -15,7 +15,8 @@ rule                        agree                     differ                    
 ==========================  ========================  ========================  ====================
 :func:`near` (≈ x, ± tol)   interval inside x ± tol   interval outside x ± tol  it straddles an edge
 :func:`within` (in [a, b])  interval inside [a, b]    interval outside [a, b]   it straddles an edge
-(:func:`at_least`, :func:`at_most`: one end infinite)
+:func:`at_least` (≥ a)      interval above a          interval below a          it contains a
+:func:`at_most` (≤ b)       interval below b          interval above b          it contains b
 :func:`exceeds` (> b)       interval above b          interval below b          it contains b
 :func:`has_sign` (trend)    interval on the claimed   interval on the other     it contains 0
                             side of 0                 side of 0

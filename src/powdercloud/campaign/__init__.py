@@ -8,13 +8,13 @@ sizes × K replicas (the paper's K = 20, N = 2000, its end times 20, 10, 5 ms;
 the rules frozen after the first K were seen; :mod:`.freeze`).  Besides the paper's cases it runs
 
 * the no-drag controls (kernel ``none``) of the three set-ups at a_p = 5 mm and explicit Euler at its
-  stable step for the rectangle and the triangle at 5 mm, :data:`CHECK_REPLICAS` replicas each, from
+  stable step for the rectangle and the triangle at 5 mm, :data:`~powdercloud.campaign.design.CHECK_REPLICAS` replicas each, from
   the packings of their drag runs;
 * the step's convergence: the rectangle and the triangle at 5 mm with half the default displacement
-  bound of the integrator, :data:`CONVERGENCE_REPLICAS` replicas from the packings of the first ones
+  bound of the integrator, :data:`~powdercloud.campaign.design.CONVERGENCE_REPLICAS` replicas from the packings of the first ones
   (can the step change a verdict?);
 * the set-up readings: the rectangle with W its full width and the triangle with D its base, at each
-  size, :data:`SETUP_READING_REPLICAS` replicas each (their own packings).
+  size, :data:`~powdercloud.campaign.design.SETUP_READING_REPLICAS` replicas each (their own packings).
 
 Each finished run leaves a summary (:mod:`.summary`) in a folder meant to be committed; a campaign
 continued on a new machine skips every member that has one, so the hours already spent survive

@@ -4,7 +4,7 @@ A summary is measured under a grid of readings (:func:`~.cases.measure_summary`)
 a second; the report measures some four hundred summaries under up to 64 readings each.  So each
 summary's measurements are kept in a cache file named by a digest of
 
-* the summary file's bytes (:attr:`~.summary.RunSummary.digest`),
+* the summary file's bytes (``RunSummary.digest``),
 * the readings measured (their changed options, sorted), and
 * the code that measures (:func:`code_digest`: the source of the analysis modules and the
   package's version),

@@ -3,10 +3,10 @@ any set of readings from their summaries.
 
 A :class:`Case` is the summaries of one member case of the campaign (``circle-5mm``,
 ``triangle-5mm-integrator-euler``, ...): runs whose configurations differ only in ``setup.seed`` and
-``setup.replica`` (:func:`group_cases` never pools two others).  :func:`measure_cases` measures every
+``setup.replica`` (:func:`group_cases` never pools two others).  :func:`~powdercloud.campaign.cache.measure_cases` measures every
 summary once under every reading its claims need (:func:`~powdercloud.analysis.series.measure_run`:
 the heads, sizes and frontal angle from the summary's kept frames, the front speed from its forefront
-at every frame), from the cache where it has them (:mod:`.cache`) and in parallel over the cores where
+at every frame), from the cache where it has them (:mod:`~powdercloud.campaign.cache`) and in parallel over the cores where
 it has not; :meth:`Case.measured` then gives each replica's :class:`~powdercloud.analysis.series.RunMeasures`
 under one reading.
 """
@@ -71,7 +71,7 @@ class Case:
     summaries : list of RunSummary
         Its replicas, by key.
     measures : list of RunMeasurements
-        Each replica's measurements (:func:`measure_cases`), in the order of ``summaries``.
+        Each replica's measurements (:func:`~powdercloud.campaign.cache.measure_cases`), in the order of ``summaries``.
     """
 
     name: str
@@ -111,7 +111,7 @@ class Case:
         Raises
         ------
         RuntimeError
-            If the case has not been measured (:func:`measure_cases`).
+            If the case has not been measured (:func:`~powdercloud.campaign.cache.measure_cases`).
         KeyError
             If it was not measured under ``readings``.
         """

@@ -2,7 +2,7 @@
 on, and the checks that cannot fail, kept apart.
 
 A :class:`Claim` names a statement of the paper (its words, section and figure), the readings it
-depends on, and a small function that measures it on a :class:`~.cases.Case` under one
+depends on, and a small function that measures it on a :class:`~powdercloud.campaign.cases.Case` under one
 :class:`~powdercloud.analysis.readings.Readings`: an :class:`Outcome`, made of :class:`Test` s (a
 statistic of our replicas with its 95 % interval, against what the paper states, with a stated
 tolerance).  :func:`evaluate` takes a claim under **every combination** of its readings
@@ -25,7 +25,7 @@ above" arm of the approach to 60°), the fixed choices of the head detection bec
 the share of one-particle chains) was added.  (3) These rules and readings were then frozen
 (:mod:`.freeze`: a content hash and a git tag) before the confirmation replicas, 20 more per case with
 seeds disjoint from the first 20, were run; the report gives discovery, confirmation and pooled
-verdicts side by side.  The checks that cannot fail are apart, in :mod:`.checks`.
+verdicts side by side.  The checks that cannot fail are apart, in :mod:`~powdercloud.campaign.checks`.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Every claim on every case it is about and every replica set, each row computed once: cached by
 content, the rows not in the cache computed in parallel.
 
-The report evaluates each claim of :mod:`.claims` on the discovery replicas (0 .. K-1), the
+The report evaluates each claim of :mod:`~powdercloud.campaign.claims` on the discovery replicas (0 .. K-1), the
 confirmation replicas (K and later) and all of them (:data:`SETS`), under every combination of its
 readings.  A row is kept in the cache (:mod:`.cache`'s folder) under a digest of the claim, the base
 readings, the set's summaries (their file digests) and the code that decides it (the measurement code
@@ -20,6 +20,7 @@ import json
 import logging
 import multiprocessing
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,12 +35,25 @@ from .claims import CLAIMS, evaluate, grid_of
 from .outcomes import Row
 from .summary import load_summary
 
-__all__ = ["SETS", "split", "evaluate_all"]
+__all__ = ["SETS", "RowSets", "split", "evaluate_all"]
 
 log = logging.getLogger("powdercloud")
 
 SETS = ("discovery", "confirmation", "pooled")
 """The replica sets a claim is evaluated on."""
+
+
+@dataclass(frozen=True)
+class RowSets:
+    """The rows of the report on each replica set: row key to :class:`~.outcomes.Row` (empty where a set has no replicas)."""
+
+    discovery: dict[str, Row]
+    confirmation: dict[str, Row]
+    pooled: dict[str, Row]
+
+    def items(self) -> list[tuple[str, dict[str, Row]]]:
+        """(set name, rows) of each set, in the order of :data:`SETS`."""
+        return [(name, getattr(self, name)) for name in SETS]
 
 
 def split(case: Case, discovery: int) -> dict[str, Case]:
@@ -95,7 +109,7 @@ def evaluate_all(
     cache: str | os.PathLike | None = None,
     workers: int | None = None,
     progress: bool = False,
-) -> dict[str, dict[str, Row]]:
+) -> RowSets:
     """Every claim on every paper case it is about, on each replica set (:data:`SETS`).
 
     Parameters
@@ -111,8 +125,7 @@ def evaluate_all(
 
     Returns
     -------
-    dict
-        Set name to row key to :class:`~.outcomes.Row`, the sets without replicas empty.
+    RowSets
     """
     root = Path(cache) if cache is not None else default_cache()
     code = _rules_digest()
@@ -157,4 +170,4 @@ def evaluate_all(
     order = {c.key: k for k, c in enumerate(CLAIMS)}
     position = {name: k for k, name in enumerate(cases)}
     ranked = lambda row: (order[row.key.rsplit("-", 1)[0]], position[row.case])  # noqa: E731  (the paper's order of claims and cases)
-    return {name: {r.key: r for r in sorted(rows.values(), key=ranked)} for name, rows in out.items()}
+    return RowSets(**{name: {r.key: r for r in sorted(rows.values(), key=ranked)} for name, rows in out.items()})

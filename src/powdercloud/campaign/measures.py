@@ -77,13 +77,13 @@ def measure_extras(
                 t = main.targets
                 w_c.append(main.w_h)
                 l_c.append(main.l_h)
-                w_edge.append(main.w_h + r[t["left"]] + r[t["right"]])
-                l_edge.append(main.l_h + r[t["outer"]] + r[t["inner"]])
+                w_edge.append(main.w_h + r[t.left] + r[t.right])
+                l_edge.append(main.l_h + r[t.outer] + r[t.inner])
             psi.append(order.mean_psi6(p, det.in_head) if det.n_heads else math.nan)
         out.update(w_h=w_c, l_h=l_c, w_h_edges=w_edge, l_h_edges=l_edge, psi6_head=psi)
         final = positions[last]
         shapes = heads.measure_heads(final, heads.find_heads(final))
-        out["final_w_h_edges"] = [h.w_h + r[h.targets["left"]] + r[h.targets["right"]] for h in shapes]
+        out["final_w_h_edges"] = [h.w_h + r[h.targets.left] + r[h.targets.right] for h in shapes]
     else:
         phi_first, len_first, len_front, psi = [], [], [], []
         for k in [0, *samples]:

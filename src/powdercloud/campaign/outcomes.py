@@ -2,7 +2,7 @@
 against what the paper states, with a tolerance), an :class:`Outcome` (a claim's tests under one
 reading), and a claim's :class:`Row` over every combination of its readings with its
 :class:`GridPoint` s; :func:`replicas_needed` says how many replicas would resolve an inconclusive test.
-The claims themselves are in :mod:`.claims`.
+The claims themselves are in :mod:`~powdercloud.campaign.claims`.
 """
 
 from __future__ import annotations

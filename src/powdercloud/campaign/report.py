@@ -4,7 +4,7 @@ readings of its words, on the discovery replicas, on the held-out confirmation r
 :func:`write_report` takes run summaries (:mod:`.summary`), groups them into cases
 (:func:`~.cases.group_cases`; replicas only, never two sweep points), measures each summary once under
 every reading its claims need (:func:`~.cache.measure_cases`: cached, in parallel), evaluates every
-claim of :mod:`.claims` on every case it is about, for the discovery replicas (0 .. K-1), the
+claim of :mod:`~powdercloud.campaign.claims` on every case it is about, for the discovery replicas (0 .. K-1), the
 confirmation replicas (K and later: seeds disjoint from the first K, run after the rules were frozen,
 :mod:`.freeze`) and all of them, and writes ``report.md``, a self-contained ``report.html`` (figures
 embedded; it opens from disk), ``report.json`` (every number, interval and verdict of every
@@ -36,7 +36,8 @@ import numpy as np
 from .. import facts
 from ..analysis import verdicts as V
 from ..analysis.readings import ALTERNATIVES, DEFAULT, Readings
-from ..analysis.runs import RunsAnalysis, json_ready, measures_dict
+from ..analysis.results import RunAnalysis
+from ..analysis.runs import RunsAnalysis, json_ready
 from ..figures import kit
 from ..figures.runs import CAPTIONS, draw_analysis
 from ..integrators import DEFAULT_INTEGRATOR
@@ -47,7 +48,7 @@ from .cases import Case, group_cases
 from .checks import Check, checks
 from .claims import grid_of
 from .discussion import Difference, Meaning, paired_effect, physical_meaning, setup_reading, step_verdicts
-from .evaluate import SETS, evaluate_all
+from .evaluate import RowSets, evaluate_all
 from .freeze import FROZEN, rules_hash
 from .outcomes import TOLERANCE_SCALES, Row
 from .summary import RunSummary
@@ -62,26 +63,23 @@ else:  # pragma: no cover
 __all__ = ["write_report"]
 
 
-def _analyses(case: Case, readings: Readings) -> list[dict]:
-    """The replicas of ``case`` in the layout of :func:`~powdercloud.analysis.runs.analyze_trajectory` (for the figures)."""
-    out = []
-    for s, m in zip(case.summaries, case.measured(readings)):
-        p = s.params
-        out.append(
-            {
-                "setup": case.setup,
-                "plane": s.manifest.setup.plane,
-                "a_p": float(p.a_p),
-                "kernel": case.kernel,
-                "n": int(len(s.radii)),
-                "t_end": float(m.front.times[-1]),
-                "v_s": float(p.v_s),
-                "readings": asdict(readings),
-                **measures_dict(m),
-                "source": s.key,
-            }
+def _analyses(case: Case, readings: Readings) -> list[RunAnalysis]:
+    """The replicas of ``case`` as run analyses (for the figures)."""
+    return [
+        RunAnalysis(
+            case.setup,
+            s.manifest.setup.plane,
+            float(s.params.a_p),
+            case.kernel,
+            int(len(s.radii)),
+            float(m.front.times[-1]),
+            float(s.params.v_s),
+            asdict(readings),
+            s.key,
+            m,
         )
-    return out
+        for s, m in zip(case.summaries, case.measured(readings))
+    ]
 
 
 # ----------------------------------------------------------------------------- figures
@@ -105,14 +103,14 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
             continue
         fig = kit.new_figure(9.0, 3.4)
         ax1, ax2 = fig.subplots(1, 2)
-        for c, style in zip(cs, kit.series_styles([{"a_p": c.a_p_mm * 1e-3} for c in cs])):
+        for c, style in zip(cs, kit.series_styles([c.a_p_mm * 1e-3 for c in cs])):
             runs = c.measured(readings)
             t = runs[0].front.times
             m, s = _band(np.stack([r.front.v_f_over_v_s for r in runs]))
             v_s = c.summaries[0].params.v_s
             for ax, x in ((ax1, t / t[-1]), (ax2, t * v_s / (c.a_p_mm * 1e-3))):  # t = 0 left out, as in Figs. 5a, 6d, 7d
-                ax.plot(x[1:], m[1:], color=style["color"], linestyle=style["linestyle"], lw=1.4, label=f"$a_p$ = {c.a_p_mm:g} mm")
-                ax.fill_between(x[1:], (m - s)[1:], (m + s)[1:], color=style["color"], alpha=0.25, lw=0)
+                ax.plot(x[1:], m[1:], color=style.color, linestyle=style.linestyle, lw=1.4, label=f"$a_p$ = {c.a_p_mm:g} mm")
+                ax.fill_between(x[1:], (m - s)[1:], (m + s)[1:], color=style.color, alpha=0.25, lw=0)
         ax1.set_xlabel(r"$t/t_\mathrm{end}$")
         ax2.set_xlabel(r"$t\,v_s/a_p$")
         for ax in (ax1, ax2):
@@ -123,11 +121,11 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
     fig = kit.new_figure(9.0, 3.4)  # the heads' local order psi6 (the crystallisation of §4.3)
     for ax, setup in zip(fig.subplots(1, 2), ("circle", "triangle")):
         cs = [c for c in paper if c.setup == setup]
-        for c, style in zip(cs, kit.series_styles([{"a_p": c.a_p_mm * 1e-3} for c in cs])):
+        for c, style in zip(cs, kit.series_styles([c.a_p_mm * 1e-3 for c in cs])):
             psi = np.asarray([s.extras["psi6_head"] for s in c.summaries], float)
             t = np.asarray(c.summaries[0].extras["times"])
             mean, std = np.nanmean(psi, axis=0), np.nanstd(psi, axis=0)
-            ax.errorbar(t / t[-1], mean, yerr=std, ms=3, lw=1, capsize=2, label=f"$a_p$ = {c.a_p_mm:g} mm", **style)
+            ax.errorbar(t / t[-1], mean, yerr=std, ms=3, lw=1, capsize=2, label=f"$a_p$ = {c.a_p_mm:g} mm", **style.kwargs)
         ax.set_xlabel(r"$t/t_\mathrm{end}$")
         ax.set_ylabel(r"$\langle|\psi_6|\rangle$ of the head")
         ax.set_ylim(0, 1)
@@ -139,7 +137,7 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
     if early:  # the course of phi_f before the first sample, in the replicas that keep those frames
         fig = kit.new_figure(4.8, 3.4)
         ax = fig.subplots()
-        for c, style in zip(early, kit.series_styles([{"a_p": c.a_p_mm * 1e-3} for c in early])):
+        for c, style in zip(early, kit.series_styles([c.a_p_mm * 1e-3 for c in early])):
             kept = [r for r in c.section_measured(readings) if len(r.early_angle.times) >= 5]
             t = np.concatenate([[0.0], kept[0].early_angle.times]) / kept[0].front.times[-1]
             phi = np.stack([np.concatenate([r.angle.phi_f[:1], r.early_angle.phi_f]) for r in kept])
@@ -151,7 +149,7 @@ def _beyond_figures(cases: dict[str, Case], out: Path, readings: Readings) -> di
                 lw=1,
                 capsize=2,
                 label=f"$a_p$ = {c.a_p_mm:g} mm ({len(kept)} replicas)",
-                **style,
+                **style.kwargs,
             )
         ax.axhline(60.0, color="0.5", lw=0.8, ls=":")
         ax.set_xlabel(r"$t/t_\mathrm{end}$")
@@ -238,17 +236,17 @@ def _tolerance(row: Row) -> str:
     return "; ".join(f"×{s:g}: {row.by_scale[s]}" for s in TOLERANCE_SCALES if s != 1.0)
 
 
-def _claim_rows(sets: dict[str, dict[str, Row]]) -> list[list[str]]:
-    pooled = sets["pooled"]
+def _claim_rows(sets: RowSets) -> list[list[str]]:
+    pooled = sets.pooled
     out = []
     for key, r in pooled.items():
-        d, c = sets.get("discovery", {}).get(key), sets.get("confirmation", {}).get(key)
+        d, c = sets.discovery.get(key), sets.confirmation.get(key)
         n = f"{d.n if d else 0} + {c.n if c else 0}"
         out.append([r.quantity, r.paper, r.ours, n, d.verdict if d else "—", c.verdict if c else "—", r.verdict, _counts(r), _tolerance(r), r.rule])
     return out
 
 
-def _grid_lines(sets: dict[str, dict[str, Row]]) -> list[str]:
+def _grid_lines(sets: RowSets) -> list[str]:
     """The appendix: every combination of readings of every row, under each replica set."""
     lines = [
         "# Appendix: every combination of the readings",
@@ -258,7 +256,7 @@ def _grid_lines(sets: dict[str, dict[str, Row]]) -> list[str]:
         "replicas and both; ours on both; the verdict at half and one and a half times the rule's tolerance on both.",
         "",
     ]
-    for key, r in sets["pooled"].items():
+    for key, r in sets.pooled.items():
         lines += [f"## {r.quantity}", "", f"Rule: {r.rule}. Across the combinations: {r.verdict} ({_counts(r)}).", ""]
         by = {name: {json.dumps(p.readings, sort_keys=True): p for p in rows[key].grid} for name, rows in sets.items() if key in rows}
         table = []
@@ -388,7 +386,7 @@ def write_report(
     )
     log.info("report: testing the paper's claims on %d cases under every combination of readings", len(cases))
     sets = evaluate_all(cases, discovery, readings, cache=cache, workers=workers, progress=progress)
-    rows = list(sets["pooled"].values())
+    rows = list(sets.pooled.values())
     found = checks(cases)
     pairs = [(twin, c) for c in cases.values() if not c.paper and c.kernel == "paper" and (twin := _twins(cases, c)) is not None]
     methods = [(t, c) for t, c in pairs if c.integrator != DEFAULT_INTEGRATOR or c.summaries[0].manifest.config.run.integrator_options]
@@ -416,11 +414,11 @@ def write_report(
         f"Campaign: {spec.name if spec else 'runs given'}; N = {facts.N}, the paper's end times ({end_times_ms} ms), the paper's kernel, "
         f"the default integrator; the paper has {facts.REPLICAS} replicas per case. Discovery: replicas 0–{discovery - 1}; "
         f"confirmation: replicas {discovery} and later (seeds disjoint from the discovery ones), "
-        + ("run after the rules were frozen." if sets["confirmation"] else "not run yet."),
+        + ("run after the rules were frozen." if sets.confirmation else "not run yet."),
         f"Rules and readings: hash {current}; {frozen}; {same}. Base readings: {readings.label}. Computing time: {total_h:.2f} h of "
         "single runs in all.",
         "Verdicts (each row under every combination of its readings): "
-        + "; ".join(f"{name} " + ", ".join(f"{counts[name][v]} {v}" for v in V.VERDICTS) for name in SETS if sets[name])
+        + "; ".join(f"{name} " + ", ".join(f"{counts[name][v]} {v}" for v in V.VERDICTS) for name, part in sets.items() if part)
         + ".",
         "Regime: the comparison tests the paper's dimensionless model (γ → 0, overdamped Stokes flow). In SI the model's front "
         "speeds for millimetre particles in air are far outside its own assumptions (Re_p, St and Ma in 'What the numbers mean "
@@ -440,9 +438,9 @@ def write_report(
     ]
     claims_table = _claim_rows(sets)
     changed = [
-        [r.quantity, r.verdict, sets["confirmation"][k].verdict, sets["pooled"][k].verdict]
-        for k, r in sets["discovery"].items()
-        if k in sets["confirmation"] and sets["confirmation"][k].verdict != r.verdict
+        [r.quantity, r.verdict, sets.confirmation[k].verdict, sets.pooled[k].verdict]
+        for k, r in sets.discovery.items()
+        if k in sets.confirmation and sets.confirmation[k].verdict != r.verdict
     ]
     unresolved = [[r.quantity, r.verdict, r.ours, str(r.n), str(r.needed) if r.needed else "—"] for r in rows if r.verdict == V.INCONCLUSIVE]
     diffs = [[r.quantity, r.verdict, explained.get(r.key, "not explained yet")] for r in rows if r.verdict != V.AGREE]
@@ -484,7 +482,7 @@ def write_report(
         "verdicts": counts,
     }
     atomic_write(out / "report.json", (json.dumps(json_ready(data), indent=1) + "\n").encode())
-    (out / "report_grid.md").write_text("\n".join(_grid_lines({k: v for k, v in sets.items() if v})))
+    (out / "report_grid.md").write_text("\n".join(_grid_lines(sets)))
     res = [r for m in meanings for r in (m.re_s, m.re_f) if math.isfinite(r) and r > 0]
     sup = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
     exponent = lambda r: str(math.floor(math.log10(r))).translate(sup)  # noqa: E731
@@ -521,7 +519,7 @@ def write_report(
             [
                 _md_table(["quantity", "discovery", "confirmation", "all"], changed)
                 if changed
-                else ("No row's verdict changed." if sets["confirmation"] else "The confirmation replicas have not been run yet.")
+                else ("No row's verdict changed." if sets.confirmation else "The confirmation replicas have not been run yet.")
             ],
             [_html_table(["quantity", "discovery", "confirmation", "all"], changed) if changed else "<p>No row's verdict changed.</p>"],
         ),

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import replicas
+from ..analysis.results import RunAnalysis, run_analysis
 from ..analysis.runs import analyze_trajectory, json_ready
 from ..params import PhysicalParams
 from ..runs import Run
@@ -94,9 +95,9 @@ class RunSummary:
         ``<case>/r<k>``.
     manifest : Manifest
         The run's manifest (config, resolved, setup, status, environment).
-    analysis : dict
-        Its analysis under the default readings, at full precision (as
-        :func:`~powdercloud.analysis.runs.analyze_trajectory`).
+    analysis : RunAnalysis
+        Its analysis under the default readings, at full precision
+        (:func:`~powdercloud.analysis.runs.analyze_trajectory` when it was written).
     extras : dict
         Its extra measurements (:func:`.measures.measure_extras`).
     observables : dict of ndarray
@@ -122,7 +123,7 @@ class RunSummary:
 
     key: str
     manifest: Manifest
-    analysis: dict
+    analysis: RunAnalysis
     extras: dict
     observables: dict
     flow_front_x: np.ndarray
@@ -208,7 +209,7 @@ def write_summary(run: Run, member: Any = None, *, root: str | os.PathLike) -> s
     traj = run.trajectory()
     analysis = analyze_trajectory(traj)
     times = np.asarray(traj.times)
-    samples = [int(k) for k in analysis.get("samples", {}).get("frames", [])]
+    samples = [int(k) for k in analysis.measures.sample_frames]
     keep = kept_frames(times, samples)
     extras = measure_extras(
         {int(k): traj.frames[k].positions for k in keep}, {int(k): float(times[k]) for k in keep}, samples, traj.config.radii, traj.config.plane
@@ -216,7 +217,14 @@ def write_summary(run: Run, member: Any = None, *, root: str | os.PathLike) -> s
     positions = np.stack([traj.frames[k].positions for k in keep])
     high, low, front = _quantised(positions)
     v_s = traj.params.v_s_dimensionless
-    meta = {"format": list(SUMMARY_FORMAT), "key": key, "manifest": run.manifest.to_dict(), "analysis": analysis, "extras": extras, "front_x": front}
+    meta = {
+        "format": list(SUMMARY_FORMAT),
+        "key": key,
+        "manifest": run.manifest.to_dict(),
+        "analysis": analysis.to_dict(),
+        "extras": extras,
+        "front_x": front,
+    }
     arrays: dict[str, np.ndarray] = {f"obs/{column}": np.asarray(values) for column, values in run.observables().items()}
     arrays.update(
         meta=np.frombuffer(json.dumps(json_ready(meta), allow_nan=False).encode(), dtype=np.uint8),
@@ -260,7 +268,7 @@ def load_summary(path: str | os.PathLike) -> RunSummary:
         return RunSummary(
             key=meta["key"],
             manifest=manifest,
-            analysis=meta["analysis"],
+            analysis=run_analysis(meta["analysis"]),
             extras=meta["extras"],
             observables=obs,
             flow_front_x=npz["flow_front_x"],

@@ -10,14 +10,18 @@ from __future__ import annotations
 
 from .curves import *  # noqa: F401,F403 - the paper's figures of measured curves
 from .curves import __all__ as _curves
-from .falling import fig_falling_cloud, fig_falling_series
-from .kit import default_behind, draw_particles, figure_formats, save_figure
+from .falling import FallingMeans, fig_falling_cloud, fig_falling_series
+from .kit import Curve, Snapshot, Style, default_behind, draw_particles, figure_formats, save_figure
 from .movie import make_movie, render_movie
 from .paper import *  # noqa: F401,F403 - the paper's figures of particles
 from .paper import __all__ as _paper
 from .runs import draw_analysis, report_runs
 
 __all__ = [
+    "Curve",
+    "Snapshot",
+    "Style",
+    "FallingMeans",
     "save_figure",
     "figure_formats",
     "draw_particles",

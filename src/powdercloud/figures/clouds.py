@@ -10,7 +10,7 @@ import numpy as np
 from matplotlib.ticker import MaxNLocator
 from numpy.typing import ArrayLike
 
-from .kit import HEAD_COLOUR, length_scale, near_front, new_figure, particle_colours, save_figure, time_label
+from .kit import HEAD_COLOUR, Snapshot, length_scale, near_front, new_figure, particle_colours, save_figure, time_label
 
 __all__ = ["draw_cloud", "fig_cloud_snapshots"]
 
@@ -50,7 +50,7 @@ TOP_VIEW_BEHIND = 80.0
 """How far behind the front the top view of a cloud snapshot reaches [a_p], at least."""
 
 
-def fig_cloud_snapshots(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None):
+def fig_cloud_snapshots(snapshots: Sequence[Snapshot], path: str | Path | None = None, *, a_p: float | None = None):
     """3D snapshots of a cloud (each a dict of ``positions`` (N, 3), ``radii``, ``time`` [s] and an
     optional ``head`` mask), side by side, and under each the front seen from above: its last
     ``TOP_VIEW_BEHIND`` a_p, or the whole head where the head is longer."""
@@ -60,11 +60,11 @@ def fig_cloud_snapshots(snapshots: Sequence[dict], path: str | Path | None = Non
     scale, unit = length_scale(a_p)
     for k, s in enumerate(snapshots):
         ax = fig.add_subplot(grid[0, k], projection="3d")
-        draw_cloud(ax, s["positions"], s["radii"], heads=s.get("head"), a_p=a_p, time=float(s["time"]))
-        ax.set_title(time_label(float(s["time"])), fontsize=9)
+        draw_cloud(ax, s.positions, s.radii, heads=s.head, a_p=a_p, time=float(s.time))
+        ax.set_title(time_label(float(s.time)), fontsize=9)
         top = fig.add_subplot(grid[1, k])
-        p = np.asarray(s["positions"], float)
-        colours = particle_colours(len(p), s.get("head"), float(s["time"]))
+        p = np.asarray(s.positions, float)
+        colours = particle_colours(len(p), s.head, float(s.time))
         head = colours == HEAD_COLOUR
         behind = TOP_VIEW_BEHIND if not head.any() else max(TOP_VIEW_BEHIND, p[:, 0].max() - p[head, 0].min() + 5.0)
         keep = near_front(p, behind)

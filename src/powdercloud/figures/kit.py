@@ -34,9 +34,10 @@ curves that share a colour differ in line style and marker (:func:`series_styles
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
+from dataclasses import dataclass
 from itertools import cycle
 from pathlib import Path
 from typing import Any
@@ -77,7 +78,99 @@ __all__ = [
     "particle_colours",
     "series_styles",
     "legend_if_labelled",
+    "Style",
+    "Curve",
+    "Snapshot",
 ]
+
+
+@dataclass(frozen=True)
+class Style:
+    """How one curve is drawn (:func:`series_styles`): its colour, line style and marker."""
+
+    color: str
+    linestyle: Any
+    marker: str
+
+    @property
+    def kwargs(self) -> dict[str, Any]:
+        """The three as matplotlib keywords."""
+        return {"color": self.color, "linestyle": self.linestyle, "marker": self.marker}
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A quantity of one group against time, what the curve figures draw.
+
+    Attributes
+    ----------
+    times : ndarray
+        [s] (or the abscissa's unit)
+    mean : ndarray
+        The quantity (a mean over replicas, or one run's).
+    std : ndarray or None
+        Its standard deviation over replicas (a band or error bars; None for one run).
+    label : str
+    a_p : float or None
+        The particle radius [m] (its colour, and with ``v_s`` the axis t v_s / a_p).
+    v_s : float or None
+        The single-particle speed [m/s].
+    """
+
+    times: NDArray[np.float64]
+    mean: NDArray[np.float64]
+    std: NDArray[np.float64] | None = None
+    label: str = ""
+    a_p: float | None = None
+    v_s: float | None = None
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One frame of particles, what the snapshot figures draw.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (N, D)
+        [a_p]
+    radii : ndarray, shape (N,)
+        [a_p]
+    time : float
+        [s]
+    head : ndarray of bool or None
+        The head particles (coloured), if any.
+    velocities : ndarray or None
+        For a shading by v_x / v_f (Fig. 7b), with ``v_f`` in the same units.
+    v_f : float or None
+    plane : str
+        "xy" or "xz" (the panel's axes).
+    title : str
+    a_p : float or None
+        [m] (the panel's length scale; default the figure's).
+    fall : float or None
+        A falling cloud's fall then [R0].
+    label : str
+        The panel's label (default (a), (b), ...).
+    colours : sequence of str or None
+        Each particle's colour, where the figure shades them itself (default: heads blue).
+    colorbar : tuple or None
+        (mappable, label) of a colour scale drawn in the panel.
+    """
+
+    positions: NDArray[np.float64]
+    radii: NDArray[np.float64]
+    time: float = 0.0
+    head: NDArray[np.bool_] | None = None
+    velocities: NDArray[np.float64] | None = None
+    v_f: float | None = None
+    plane: str = "xy"
+    title: str = ""
+    a_p: float | None = None
+    fall: float | None = None
+    label: str = ""
+    colours: Sequence[str] | None = None
+    colorbar: Any = None
+
 
 HEAD_COLOUR = "#0072B2"
 """Head particles: blue, as the paper's (Okabe & Ito's blue)."""
@@ -178,7 +271,7 @@ def time_label(t_s: float) -> str:
     return f"$t$ = {t_s * 1e3:.3g} ms"
 
 
-def time_axis(ax: Axes, series: Sequence[Mapping[str, Any]]) -> list[NDArray[np.float64]]:
+def time_axis(ax: Axes, series: Sequence[Curve]) -> list[NDArray[np.float64]]:
     """Label the time axis of ``ax`` for ``series`` and return each curve's abscissae.
 
     Curves that give ``v_s`` [m/s] and ``a_p`` [m] are drawn against the dimensionless time
@@ -189,7 +282,7 @@ def time_axis(ax: Axes, series: Sequence[Mapping[str, Any]]) -> list[NDArray[np.
     Parameters
     ----------
     ax : Axes
-    series : sequence of mapping
+    series : sequence of Curve
         Each with ``times`` [s] and, optionally, ``v_s`` [m/s] and ``a_p`` [m].
 
     Returns
@@ -202,9 +295,9 @@ def time_axis(ax: Axes, series: Sequence[Mapping[str, Any]]) -> list[NDArray[np.
     ValueError
         If curves of different radii do not all give ``v_s`` and ``a_p``.
     """
-    times = [np.asarray(s["times"], dtype=np.float64) for s in series]
-    if series and all(s.get("v_s") and s.get("a_p") for s in series):
-        factors = [float(s["v_s"]) / float(s["a_p"]) for s in series]
+    times = [np.asarray(s.times, dtype=np.float64) for s in series]
+    if series and all(s.v_s and s.a_p for s in series):
+        factors = [float(s.v_s) / float(s.a_p) for s in series]  # type: ignore[arg-type]  # not None: checked
         ax.set_xlabel(r"$t\,v_\mathrm{s}/a_\mathrm{p}$")
         if np.allclose(factors, factors[0]):
             f = factors[0]
@@ -212,7 +305,7 @@ def time_axis(ax: Axes, series: Sequence[Mapping[str, Any]]) -> list[NDArray[np.
             top.set_xlabel("$t$ [ms]", fontsize=8)
             top.tick_params(labelsize=7)
         return [t * f for t, f in zip(times, factors)]
-    if len({s.get("a_p") for s in series}) > 1:
+    if len({s.a_p for s in series}) > 1:
         raise ValueError("curves of different radii are compared on t v_s / a_p: give every curve v_s and a_p")
     ax.set_xlabel("$t$ [ms]")
     return [t * 1e3 for t in times]
@@ -386,7 +479,7 @@ def _size_colour(a_p: float | None) -> str | None:
     return None if a_p is None else SIZE_COLOURS.get(round(float(a_p) * 1e3, 6))
 
 
-def series_styles(series: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def series_styles(radii: Sequence[float | None]) -> list[Style]:
     """A colour, a line style and a marker for each curve of a figure, no two alike.
 
     A curve with ``a_p`` [m] one of the paper's radii takes that radius's colour
@@ -397,34 +490,34 @@ def series_styles(series: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
     Parameters
     ----------
-    series : sequence of mapping
-        The curves, each with an optional ``a_p`` [m].
+    radii : sequence of float or None
+        Each curve's particle radius a_p [m] (None: no radius of the paper's).
 
     Returns
     -------
-    list of dict
-        ``color``, ``linestyle`` and ``marker`` per curve.
+    list of Style
+        ``color``, ``linestyle`` and ``marker`` per curve (``**style.kwargs`` passes all three).
     """
-    sized = [_size_colour(s.get("a_p")) for s in series]
+    sized = [_size_colour(a) for a in radii]
     free = cycle([c for c in PALETTE if c not in sized] or PALETTE)
     colours = [c if c is not None else next(free) for c in sized]
     styles = []
     for k, c in enumerate(colours):
         repeat = colours[:k].count(c)
-        styles.append({"color": c, "linestyle": LINESTYLES[repeat % len(LINESTYLES)], "marker": MARKERS[repeat % len(MARKERS)]})
+        styles.append(Style(c, LINESTYLES[repeat % len(LINESTYLES)], MARKERS[repeat % len(MARKERS)]))
     return styles
 
 
-def legend_if_labelled(ax: Axes, series: Sequence[Mapping[str, Any]], **kwargs: Any) -> None:
-    """A frameless legend on ``ax`` where any of the curves' dicts ``series`` has a ``label``.
+def legend_if_labelled(ax: Axes, labels: Sequence[str | None], **kwargs: Any) -> None:
+    """A frameless legend on ``ax`` where any of the curves drawn has a label.
 
     Parameters
     ----------
     ax : Axes
-    series : sequence of mapping
-        The curves drawn, each a dict with an optional ``label``.
+    labels : sequence of str or None
+        The curves' labels.
     **kwargs
         Passed to :meth:`matplotlib.axes.Axes.legend` (e.g. ``fontsize``).
     """
-    if any(s.get("label") for s in series):
+    if any(labels):
         ax.legend(frameon=False, **kwargs)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +34,14 @@ from matplotlib.colors import LinearSegmentedColormap, Normalize
 from matplotlib.figure import Figure
 from numpy.typing import ArrayLike
 
+from ..analysis.headshape import HeadShape
 from ..facts import REPORTED
 from .kit import (
     MIN_ASPECT,
     PALETTE,
     PLAIN_COLOUR,
+    Curve,
+    Snapshot,
     display_coordinates,
     draw_particles,
     draw_slope,
@@ -133,27 +137,27 @@ def fig2_induced_field(
 # ----------------------------------------------------------------------------- Fig. 3
 
 
-def fig3_setups(setups: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None) -> Figure:
+def fig3_setups(setups: Sequence[Snapshot], path: str | Path | None = None, *, a_p: float | None = None) -> Figure:
     """Fig. 3: the initial set-ups.
 
     Parameters
     ----------
-    setups : sequence of dict
-        Each with ``positions`` (N, 2) and ``radii`` (N,) [a_p], ``plane`` ("xy" or "xz"), an
-        optional ``title`` and an optional ``a_p`` [m] overriding the common one.
+    setups : sequence of Snapshot
+        Each with ``positions`` (N, 2) and ``radii`` (N,) [a_p], ``plane`` ("xy" or "xz"), a
+        ``title`` and an optional ``a_p`` [m] overriding the common one.
     a_p : float, optional
         Mean radius [m] for axes in metres.
     """
     fig = new_figure(4.0 * len(setups), 4.0)
     axes = fig.subplots(1, len(setups), squeeze=False)[0]
     for k, (ax, s) in enumerate(zip(axes, setups)):
-        scale, unit = length_scale(s.get("a_p", a_p))
-        pos, r = np.asarray(s["positions"], float), np.asarray(s["radii"], float)
-        draw_particles(ax, display_coordinates(pos, s["plane"]), r, PLAIN_COLOUR, scale=scale)
-        draw_slope(ax, s["plane"])
-        fit_view(ax, pos, r, scale, s["plane"], min_aspect=MIN_ASPECT)
-        label_axes(ax, s["plane"], unit)
-        ax.set_title(f"({'abc'[k] if k < 3 else k}) {s.get('title', '')}", fontsize=10)
+        scale, unit = length_scale(s.a_p if s.a_p is not None else a_p)
+        pos, r = np.asarray(s.positions, float), np.asarray(s.radii, float)
+        draw_particles(ax, display_coordinates(pos, s.plane), r, PLAIN_COLOUR, scale=scale)
+        draw_slope(ax, s.plane)
+        fit_view(ax, pos, r, scale, s.plane, min_aspect=MIN_ASPECT)
+        label_axes(ax, s.plane, unit)
+        ax.set_title(f"({'abc'[k] if k < 3 else k}) {s.title}", fontsize=10)
     save_figure(fig, path)
     return fig
 
@@ -162,7 +166,7 @@ def fig3_setups(setups: Sequence[dict], path: str | Path | None = None, *, a_p: 
 
 
 def fig_snapshots(
-    snapshots: Sequence[dict],
+    snapshots: Sequence[Snapshot],
     path: str | Path | None = None,
     *,
     plane: str = "xy",
@@ -198,7 +202,7 @@ def fig_snapshots(
     rows = math.ceil(m / cols)
     shown = []
     for s in snapshots:
-        pos, r = np.asarray(s["positions"], float), np.asarray(s["radii"], float)
+        pos, r = np.asarray(s.positions, float), np.asarray(s.radii, float)
         keep = near_front(pos, behind)
         shown.append((keep, view_box(pos[keep], r[keep], plane)))
     sizes = np.array([hi - lo for _, (lo, hi) in shown])
@@ -209,20 +213,20 @@ def fig_snapshots(
     fig = new_figure(panel_w * cols, sum(heights) + (0.4 if suptitle else 0.0))
     axes = fig.subplots(rows, cols, squeeze=False, gridspec_kw={"height_ratios": heights}).ravel()
     for k, (ax, s) in enumerate(zip(axes, snapshots)):
-        pos, r = np.asarray(s["positions"], float), np.asarray(s["radii"], float)
+        pos, r = np.asarray(s.positions, float), np.asarray(s.radii, float)
         keep = shown[k][0]
-        if "colors" in s and s["colors"] is not None:
-            col = np.asarray(s["colors"], dtype=object)[keep]
+        if s.colours is not None:
+            col = np.asarray(s.colours, dtype=object)[keep]
         else:
-            col = particle_colours(len(pos), s.get("head"), float(s["time"]))[keep]
+            col = particle_colours(len(pos), s.head, float(s.time))[keep]
         draw_particles(ax, display_coordinates(pos[keep], plane), r[keep], list(col), scale=scale)
         draw_slope(ax, plane)
         set_view(ax, *view_box(pos[keep], r[keep], plane, size=(width, row_heights[k // cols])), scale, plane)
         label_axes(ax, plane, unit)
-        label = s.get("label") or f"({chr(ord('a') + k)})"
-        ax.set_title(f"{label} {time_label(float(s['time']))}", fontsize=10)
-        if s.get("colorbar") is not None:
-            mappable, bar_label = s["colorbar"]
+        label = s.label or f"({chr(ord('a') + k)})"
+        ax.set_title(f"{label} {time_label(float(s.time))}", fontsize=10)
+        if s.colorbar is not None:
+            mappable, bar_label = s.colorbar
             bar = fig.colorbar(mappable, cax=ax.inset_axes([0.03, 0.86, 0.28, 0.05]), orientation="horizontal")
             bar.set_label(bar_label, fontsize=8, labelpad=1)
             bar.ax.tick_params(labelsize=7)
@@ -235,7 +239,7 @@ def fig_snapshots(
     return fig
 
 
-def fig4_circle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
+def fig4_circle(snapshots: Sequence[Snapshot], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
     """Fig. 4: single-head formation from the circle (snapshots, head particles blue)."""
     return fig_snapshots(
         snapshots,
@@ -248,7 +252,7 @@ def fig4_circle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_
     )
 
 
-def fig6_rectangle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
+def fig6_rectangle(snapshots: Sequence[Snapshot], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
     """Fig. 6a–c: the rectangle's front going wavy into a multi-head structure (heads blue)."""
     return fig_snapshots(
         snapshots,
@@ -284,7 +288,7 @@ def shade_by_front(velocities: ArrayLike, v_f: float) -> list:
     return [(1.0, 1.0, 1.0) if q < 1.0 else tuple(g) for q, g in zip(ratio, greys)]
 
 
-def fig7_triangle(snapshots: Sequence[dict], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
+def fig7_triangle(snapshots: Sequence[Snapshot], path: str | Path | None = None, *, a_p: float | None = None, behind: float | None = None) -> Figure:
     """Fig. 7a–c: head–tail structure from the triangle in the x–z plane.
 
     A snapshot with ``velocities`` and ``v_f`` (same units) is shaded as Fig. 7b, with its grey scale
@@ -293,13 +297,11 @@ def fig7_triangle(snapshots: Sequence[dict], path: str | Path | None = None, *, 
     """
     snaps = []
     for s in snapshots:
-        s = dict(s)
-        if s.get("velocities") is not None and s.get("v_f") is not None:
-            s["colors"] = shade_by_front(s["velocities"], float(s["v_f"]))
-            s["colorbar"] = (front_shading(s["velocities"], float(s["v_f"])), r"$v_x/v_\mathrm{f}$ (white: $< 1$)")
+        if s.velocities is not None and s.v_f is not None:
+            bar = (front_shading(s.velocities, float(s.v_f)), r"$v_x/v_\mathrm{f}$ (white: $< 1$)")
+            snaps.append(replace(s, colours=shade_by_front(s.velocities, float(s.v_f)), colorbar=bar))
         else:
-            s["colors"] = [UNSHADED_COLOUR] * len(s["radii"])
-        snaps.append(s)
+            snaps.append(replace(s, colours=[UNSHADED_COLOUR] * len(s.radii)))
     return fig_snapshots(
         snaps,
         path,
@@ -367,7 +369,7 @@ def fig8_heads(
     radii: ArrayLike,
     head_by_n: ArrayLike,
     head_by_n_prime: ArrayLike,
-    targets: Sequence[dict] = (),
+    targets: Sequence[HeadShape] = (),
     path: str | Path | None = None,
     *,
     a_p: float | None = None,
@@ -376,8 +378,8 @@ def fig8_heads(
 ) -> Figure:
     """Fig. 8: heads defined by (a) n and (b) n′; (c) the four target particles of each head.
 
-    ``targets`` holds, per head, the dict of :attr:`~powdercloud.analysis.heads.HeadShape.targets`
-    (indices "left", "right", "outer", "inner"), optionally with ``w_h`` and ``l_h`` [a_p].
+    ``targets``: the :class:`~powdercloud.analysis.heads.HeadShape` of each head (its four target
+    particles, w_h and l_h [a_p]).
     """
     scale, unit = length_scale(a_p)
     pos, r = np.asarray(positions, float), np.asarray(radii, float)
@@ -389,23 +391,21 @@ def fig8_heads(
     for k, (ax, mask) in enumerate(zip(axes, (hn, hp, hp))):
         col = particle_colours(len(pos), mask, time)
         if k == 2:
-            for t in targets:
-                for key in ("left", "right", "outer", "inner"):
-                    col[int(t[key])] = TARGET_COLOUR
+            for shape in targets:
+                for index in shape.targets:
+                    col[int(index)] = TARGET_COLOUR
         draw_particles(ax, display_coordinates(pos[keep], "xy"), r[keep], list(col[keep]), scale=scale)
         if k == 2:
-            for t in targets:
+            for shape in targets:
                 # display coordinates (y, x): across the page y, down the page x
-                tl, tr_, to, ti = (display_coordinates(pos[int(t[key])], "xy")[0] * scale for key in ("left", "right", "outer", "inner"))
+                tl, tr_, to, ti = (display_coordinates(pos[int(index)], "xy")[0] * scale for index in shape.targets)
                 ahead = to[1] + 3 * scale  # a line just ahead (below) of the head for the width
                 ax.annotate("", xy=(tl[0], ahead), xytext=(tr_[0], ahead), arrowprops=dict(arrowstyle="<->", lw=0.8))
                 ax.annotate("", xy=(ti[0], to[1]), xytext=(ti[0], ti[1]), arrowprops=dict(arrowstyle="<->", lw=0.8))
                 ax.plot([ti[0], to[0]], [to[1], to[1]], ":", color="k", lw=0.6)
                 box = dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.85)
-                if "w_h" in t:
-                    ax.text(0.5 * (tl[0] + tr_[0]), ahead, f"$w_h$ = {t['w_h']:.1f} $a_p$", fontsize=8, ha="center", va="top", bbox=box)
-                if "l_h" in t:
-                    ax.text(ti[0] + 2 * scale, 0.5 * (to[1] + ti[1]), f"$l_h$ = {t['l_h']:.1f} $a_p$", fontsize=8, ha="left", va="center", bbox=box)
+                ax.text(0.5 * (tl[0] + tr_[0]), ahead, f"$w_h$ = {shape.w_h:.1f} $a_p$", fontsize=8, ha="center", va="top", bbox=box)
+                ax.text(ti[0] + 2 * scale, 0.5 * (to[1] + ti[1]), f"$l_h$ = {shape.l_h:.1f} $a_p$", fontsize=8, ha="left", va="center", bbox=box)
         fit_view(ax, pos[keep], r[keep], scale, "xy", pad=6.0)
         label_axes(ax, "xy", unit)
         ax.set_title(titles[k], fontsize=10)
@@ -422,7 +422,7 @@ def fig10_frontal_angle(
     positions: ArrayLike,
     radii: ArrayLike,
     construction,
-    series: Sequence[dict],
+    series: Sequence[Curve],
     path: str | Path | None = None,
     *,
     a_p: float | None = None,
@@ -486,8 +486,8 @@ def fig10_frontal_angle(
             ttl = f"(b) search: $r < {radius:g}a_p$, $\\varphi$ = 0°–180°"
         ax.set_title(ttl, fontsize=10)
     ax = fig.add_subplot(gs[2])
-    for s, x, style in zip(series, time_axis(ax, series), series_styles(series)):
-        ax.errorbar(x, s["mean"], yerr=s["std"], ms=3.5, lw=1, capsize=2, label=s.get("label"), **style)
+    for s, x, style in zip(series, time_axis(ax, series), series_styles([c.a_p for c in series])):
+        ax.errorbar(x, s.mean, yerr=s.std, ms=3.5, lw=1, capsize=2, label=s.label or None, **style.kwargs)
     for k, reported in enumerate(("triangle_phi_f_start_deg", "triangle_phi_f_end_deg")):  # the paper's 90° and 60°
         ax.axhline(REPORTED[reported].value, color="0.5", ls=":", lw=1, label="paper: 90° at the start, 60° approached" if k else None)
     ax.set_ylabel(r"$\phi_\mathrm{f}$ [°]")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,11 +14,13 @@ import numpy as np
 from .. import facts
 from ..analysis import angle as angle_mod
 from ..analysis import heads, replicas
+from ..analysis.replicas import Band
+from ..analysis.results import AnalysisFile, GroupAnalysis, RunAnalysis
 from ..analysis.runs import RunsAnalysis, analyze_runs
 from ..analysis.sweep import swept, write_csv
-from .curves import fig9a_head_size, fig9b_width_histogram, fig9c_width_vs_radius, fig_front_speed, fig_head_size_vs_speed
+from .curves import Scatter, fig9a_head_size, fig9b_width_histogram, fig9c_width_vs_radius, fig_front_speed, fig_head_size_vs_speed
 from .falling import fig_falling_cloud
-from .kit import default_behind, figure_formats
+from .kit import Curve, Snapshot, default_behind, figure_formats
 from .paper import (
     fig2_induced_field,
     fig3_setups,
@@ -86,7 +89,7 @@ _FIGURE_A_P = facts.FIGURE_A_P_MM * 1e-3
 """The radius of the paper's snapshots and of its Fig. 9b fit [m]."""
 
 
-def _snapshots(tr, fractions: Sequence[float]) -> list[dict]:
+def _snapshots(tr, fractions: Sequence[float]) -> list[Snapshot]:
     """Snapshot panels of a trajectory at the frames nearest ``fractions`` of its end time: positions,
     radii, time, and in the plane of the slope its heads (none at t = 0: the packing has no head)."""
     times = np.asarray(tr.times)
@@ -94,10 +97,8 @@ def _snapshots(tr, fractions: Sequence[float]) -> list[dict]:
     for frac in fractions:
         k = int(replicas.nearest_frames(times, [frac * times[-1]])[0])
         p = tr.frames[k].positions
-        s = {"positions": p, "radii": tr.config.radii, "time": times[k]}
-        if tr.config.plane == "xy" and frac > 0:
-            s["head"] = heads.find_heads(p).in_head
-        out.append(s)
+        head = heads.find_heads(p).in_head if tr.config.plane == "xy" and frac > 0 else None
+        out.append(Snapshot(p, tr.config.radii, float(times[k]), head=head, plane=tr.config.plane))
     return out
 
 
@@ -115,11 +116,16 @@ def _label(a_p: float, kernel: str = "paper") -> str:
     return f"$a_\\mathrm{{p}}$ = {a_p * 1e3:g} mm" + ("" if kernel == "paper" else f", kernel {kernel}")
 
 
-def _v_f_at(res: dict, t: float) -> float:
+def _curve(band: Band, g: GroupAnalysis) -> Curve:
+    """A band over the replicas of group ``g`` as a curve of its radius."""
+    return Curve(band.times, band.mean, band.std, _label(g.a_p, g.kernel), g.a_p, g.v_s)
+
+
+def _v_f_at(res: RunAnalysis, t: float) -> float:
     """v_f / v_s of a run's analysis at the frame nearest time ``t`` [s] (the drawn trajectory may hold
     only some of the run's frames, e.g. one read from a summary)."""
-    times = np.asarray(res["front"]["times"], dtype=np.float64)
-    return float(np.asarray(res["front"]["v_f_over_v_s"], dtype=np.float64)[int(np.argmin(np.abs(times - t)))])
+    front = res.measures.front
+    return float(front.v_f_over_v_s[int(np.argmin(np.abs(front.times - t)))])
 
 
 def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: Sequence[str] = (".png", ".pdf")) -> list[Path]:
@@ -130,9 +136,7 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    keys, examples, per_group = analysis.keys, analysis.examples, analysis.per_group
-    # each group with its v_s [m/s]: time axes that compare radii are t v_s / a_p
-    groups = [dict(g, v_s=per_group[key][0]["v_s"]) for g, key in zip(analysis.groups, keys)]
+    keys, examples, per_group, groups = analysis.keys, analysis.examples, analysis.per_group, analysis.groups
     files: list[Path] = []
 
     def save(fig_fn, name, *args, **kwargs):
@@ -148,35 +152,24 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
         if key is not None:
             tr = examples[key]
             setups.append(
-                {
-                    "positions": tr.frames[0].positions,
-                    "radii": tr.config.radii,
-                    "plane": tr.config.plane,
-                    "title": f"{name} ({_label(tr.params.a_p, tr.kernel)})",
-                    "a_p": tr.params.a_p,
-                }
+                Snapshot(
+                    tr.frames[0].positions,
+                    tr.config.radii,
+                    plane=tr.config.plane,
+                    title=f"{name} ({_label(tr.params.a_p, tr.kernel)})",
+                    a_p=tr.params.a_p,
+                )
             )
     if setups:
         save(fig3_setups, "fig03_setups", setups)
     # front-speed bands per set-up
-    by_setup: dict[str, list[dict]] = {}
+    by_setup: dict[str, list[GroupAnalysis]] = {}
     for g in groups:
-        if g["plane"] != "free":  # a cloud in unbounded fluid has no front down a slope
-            by_setup.setdefault(g["setup"], []).append(g)
+        if g.plane != "free":  # a cloud in unbounded fluid has no front down a slope
+            by_setup.setdefault(g.setup, []).append(g)
     names = {"circle": "fig05a_front_speed_circle", "rectangle": "fig06d_front_speed_rectangle", "triangle": "fig07d_front_speed_triangle"}
     for setup, gs in by_setup.items():
-        curves = [
-            {
-                "times": g["v_f_over_v_s"]["times"],
-                "mean": g["v_f_over_v_s"]["mean"],
-                "std": g["v_f_over_v_s"]["std"],
-                "label": _label(g["a_p"], g["kernel"]),
-                "a_p": g["a_p"],
-                "v_s": g["v_s"],
-            }
-            for g in gs
-        ]
-        save(fig_front_speed, names.get(setup, f"front_speed_{setup}"), curves, title=f"Front speed ({setup})")
+        save(fig_front_speed, names.get(setup, f"front_speed_{setup}"), [_curve(g.v_f_over_v_s, g) for g in gs], title=f"Front speed ({setup})")
     # snapshots
     for setup in facts.SETUPS:
         key = _representative(keys, setup)
@@ -190,10 +183,9 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
         res = per_group[key][0]
         snaps = _snapshots(tr, SNAPSHOT_FRACTIONS[setup])
         if setup == "triangle":  # Fig. 7b's shading of the panels between the first and the last
-            for s in snaps[1:-1]:
-                k = int(replicas.nearest_frames(times, [s["time"]])[0])
-                s["velocities"] = tr.frames[k].velocities
-                s["v_f"] = _v_f_at(res, times[k]) * tr.params.v_s_dimensionless
+            for i in range(1, len(snaps) - 1):
+                k = int(replicas.nearest_frames(times, [snaps[i].time])[0])
+                snaps[i] = replace(snaps[i], velocities=tr.frames[k].velocities, v_f=_v_f_at(res, times[k]) * tr.params.v_s_dimensionless)
         behind = default_behind(tr.frames[0].positions)
         if setup == "circle":
             save(fig4_circle, "fig04_circle", snaps, behind=behind, a_p=a_p)
@@ -218,31 +210,20 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
             p = tr.frames[k].positions
             dn = heads.find_heads(p, index="n")
             dp = heads.find_heads(p)
-            targets = [dict(s.targets, w_h=s.w_h, l_h=s.l_h) for s in heads.measure_heads(p, dp)]
-            save(fig8_heads, "fig08_heads", p, radii, dn.in_head, dp.in_head, targets, behind=0.6 * behind, time=times[k], a_p=a_p)
+            save(fig8_heads, "fig08_heads", p, radii, dn.in_head, dp.in_head, heads.measure_heads(p, dp), behind=0.6 * behind, time=times[k], a_p=a_p)
         elif setup == "rectangle":
             save(fig6_rectangle, "fig06abc_rectangle", snaps, behind=behind, a_p=a_p)
         else:
             save(fig7_triangle, "fig07abc_triangle", snaps, behind=behind, a_p=a_p)
             k = int(replicas.nearest_frames(times, [ANGLE_EXAMPLE_FRACTION * t_end])[0])
             p = tr.frames[k].positions
-            fa = angle_mod.frontal_angle(p)
-            series = [
-                {
-                    "times": g["phi_f"]["times"],
-                    "mean": g["phi_f"]["mean"],
-                    "std": g["phi_f"]["std"],
-                    "label": _label(g["a_p"], g["kernel"]),
-                    "a_p": g["a_p"],
-                    "v_s": g["v_s"],
-                }
-                for g in by_setup.get("triangle", [])
-                if "phi_f" in g
-            ]
-            save(fig10_frontal_angle, "fig10_frontal_angle", p, radii, fa, series, time=times[k], a_p=a_p)
+            angles = [_curve(g.section.phi_f, g) for g in by_setup.get("triangle", []) if g.section is not None]
+            save(fig10_frontal_angle, "fig10_frontal_angle", p, radii, angle_mod.frontal_angle(p), angles, time=times[k], a_p=a_p)
     # set-ups of one's own (a file, a Configuration built in Python): their snapshots at t = 0, t_end / 2, t_end
     for setup in dict.fromkeys(k[1] for k in keys if k[1] not in facts.SETUPS):
         key = _representative(keys, setup)
+        if key is None:
+            continue
         tr = examples[key]
         if tr.config.plane in ("xy", "xz"):
             heads_note = " (blue: head particles)" if tr.config.plane == "xy" else ""
@@ -256,55 +237,40 @@ def draw_analysis(analysis: RunsAnalysis, out_dir: str | os.PathLike, formats: S
                 columns=len(OWN_SNAPSHOT_FRACTIONS),
                 suptitle=f"{'initial state from a file' if setup == 'file' else setup}{heads_note}",
             )
-        elif tr.config.plane == "free":  # a falling cloud: side views and its measurements
-            measures = per_group[key][0]["falling"]
-            fall = np.asarray(measures["fall"])
-            picks = [int(np.nanargmin(np.abs(fall - f * np.nanmax(fall)))) for f in FALLING_SNAPSHOT_FRACTIONS]  # NaN: dispersed
-            snaps = [{"positions": tr.frames[k].positions, "fall": fall[k]} for k in picks]
-            save(fig_falling_cloud, f"falling_{setup}", snaps, measures, measures["radius0"])
+        elif tr.config.plane == "free" and (measures := per_group[key][0].falling) is not None:  # a falling cloud: side views and its measurements
+            picks = [int(np.nanargmin(np.abs(measures.fall - f * np.nanmax(measures.fall)))) for f in FALLING_SNAPSHOT_FRACTIONS]  # NaN: dispersed
+            snaps = [Snapshot(tr.frames[k].positions, tr.config.radii, float(tr.times[k]), fall=float(measures.fall[k])) for k in picks]
+            save(fig_falling_cloud, f"falling_{setup}", snaps, measures, measures.radius0)
     # Fig. 9
-    circ = [g for g in by_setup.get("circle", []) if "heads" in g]
+    circ = [(g, g.heads) for g in by_setup.get("circle", []) if g.heads is not None]
     if circ:
-        series = [
-            {
-                "times": g["heads"]["w_h"]["times"],
-                "w_mean": g["heads"]["w_h"]["mean"],
-                "w_std": g["heads"]["w_h"]["std"],
-                "l_mean": g["heads"]["l_h"]["mean"],
-                "l_std": g["heads"]["l_h"]["std"],
-                "label": _label(g["a_p"], g["kernel"]),
-                "a_p": g["a_p"],
-                "v_s": g["v_s"],
-            }
-            for g in circ
-        ]
-        save(fig9a_head_size, "fig09a_head_size", series)
-    rect = [g for g in by_setup.get("rectangle", []) if "final_heads" in g]
+        save(fig9a_head_size, "fig09a_head_size", [_curve(h.w_h, g) for g, h in circ], [_curve(h.l_h, g) for g, h in circ])
+    rect = [(g, g.final_heads) for g in by_setup.get("rectangle", []) if g.final_heads is not None]
     if rect:
-        widths = {_label(g["a_p"], g["kernel"]): g["final_heads"]["w_h_all"] for g in rect}
-        fit = _label(_FIGURE_A_P) if any(abs(g["a_p"] - _FIGURE_A_P) < 1e-9 for g in rect) else None
-        save(fig9b_width_histogram, "fig09b_width_histogram", widths, fit_label=fit, radii={_label(g["a_p"], g["kernel"]): g["a_p"] for g in rect})
-        wr = analysis.result["w_h_vs_a_p"].get("rectangle")  # the paper kernel's groups
+        widths = {_label(g.a_p, g.kernel): f.w_h_all for g, f in rect}
+        fit = _label(_FIGURE_A_P) if any(abs(g.a_p - _FIGURE_A_P) < 1e-9 for g, _ in rect) else None
+        save(fig9b_width_histogram, "fig09b_width_histogram", widths, fit_label=fit, radii={_label(g.a_p, g.kernel): g.a_p for g, _ in rect})
+        wr = analysis.widths.get("rectangle")  # the paper kernel's groups
         if wr is not None:
-            save(fig9c_width_vs_radius, "fig09c_width_vs_radius", wr["a_p_mm"], wr["w_h_mean_mm"], wr["w_h_std_mm"])
-    xy = [(g, per_group[key]) for g, key in zip(groups, keys) if g["plane"] == "xy"]
-    if xy:
-        series = [
-            {
-                "n_head": np.concatenate([r["heads"]["n_head_particles"] for r in runs]),
-                "v_f": np.concatenate([r["heads"]["v_f_over_v_s"] for r in runs]),
-                "label": f"{g['setup']}, {_label(g['a_p'], g['kernel'])}",
-                "a_p": g["a_p"],
-            }
-            for g, runs in xy
+            save(fig9c_width_vs_radius, "fig09c_width_vs_radius", wr.a_p_mm, wr.w_h_mean_mm, wr.w_h_std_mm)
+    slope = [(g, [r.slope for r in per_group[key]]) for g, key in zip(groups, keys) if g.plane == "xy"]
+    if slope:
+        points = [
+            Scatter(
+                np.concatenate([m.heads.n_head_particles for m in runs]),
+                np.concatenate([m.front.v_f_over_v_s[m.sample_frames] for m in runs]),
+                f"{g.setup}, {_label(g.a_p, g.kernel)}",
+                g.a_p,
+            )
+            for g, runs in slope
         ]
-        save(fig_head_size_vs_speed, "head_size_vs_speed", series)
+        save(fig_head_size_vs_speed, "head_size_vs_speed", points)
     return files
 
 
 def report_runs(
     run_dirs: Sequence, out_dir: str | os.PathLike, *, figures: bool = True, samples: int = facts.SAMPLES, progress: bool = False
-) -> dict:
+) -> AnalysisFile:
     """Analyse runs, draw the figures and write ``analysis.json`` into ``out_dir``; return the analysis.
 
     Also written: ``sweep.csv``, the main observables per group of replicas with their 95 % intervals
@@ -329,8 +295,7 @@ def report_runs(
     rows = analysis.rows()
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     files.append(write_csv(rows, Path(out_dir) / "sweep.csv"))
-    if figures and (parameters := swept(analysis.result)):
+    if figures and (parameters := swept(analysis.differing_parameters)):
         fig_sweep(rows, parameters, path=Path(out_dir) / "sweep")
         files.extend(Path(out_dir) / f"sweep{ext}" for ext in (".png", ".pdf"))
-    analysis.result["table"] = rows
-    return analysis.write(out_dir, files)
+    return analysis.write(out_dir, files, rows)

@@ -42,7 +42,7 @@ def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path
     lines: dict[str, list[int]] = {}
     for k, row in enumerate(rows):
         lines.setdefault(f"{row['setup']}, $a_\\mathrm{{p}}$ = {row['a_p_mm']:g} mm", []).append(k)
-    styles = series_styles([{"a_p": rows[members[0]]["a_p_mm"] * 1e-3} for members in lines.values()])  # a radius keeps its colour
+    styles = series_styles([rows[members[0]]["a_p_mm"] * 1e-3 for members in lines.values()])  # a radius keeps its colour
     cols = min(3, len(shown))
     fig = new_figure(3.4 * cols, 2.7 * math.ceil(len(shown) / cols))
     axes = fig.subplots(math.ceil(len(shown) / cols), cols, squeeze=False).ravel()
@@ -54,7 +54,7 @@ def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path
             lo = np.array([rows[k][f"{name}_low"] for k in members])[order]
             hi = np.array([rows[k][f"{name}_high"] for k in members])[order]
             err = np.where(np.isfinite(lo), [y - lo, hi - y], 0.0)
-            ax.errorbar(x[order], y, yerr=err, ms=4, capsize=3, label=label, **style)
+            ax.errorbar(x[order], y, yerr=err, ms=4, capsize=3, label=label, **style.kwargs)
         ax.set_ylabel(OBSERVABLES[name])
         if on_axis:
             ax.set_xlabel(parameters[0])
@@ -68,6 +68,6 @@ def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path
             )
     for ax in axes[len(shown) :]:
         ax.set_visible(False)
-    legend_if_labelled(axes[0], [{"label": label} for label in lines], fontsize=7)
+    legend_if_labelled(axes[0], list(lines), fontsize=7)
     save_figure(fig, path)
     return fig

@@ -7,7 +7,7 @@ only asks it to :meth:`Integrator.advance` the positions by one frame interval; 
 through the protocol :class:`.dynamics.Dynamics`.
 
 Cost is counted in far-field evaluations: O(N^2) mobility products of all N particles
-(:attr:`Integrator.n_far`; a product over a subset of M particles counts (M/N)^2).
+(``n_far``; a product over a subset of M particles counts (M/N)^2).
 """
 
 from __future__ import annotations
@@ -132,7 +132,7 @@ class Integrator(StepCounters, ABC):
 
     def velocities(self, positions: NDArray[np.float64], time: float) -> NDArray[np.float64]:
         """Exact model velocities at ``positions`` and ``time`` [mu a_p / k_n] (checked and cached by both;
-        a new evaluation counts in :attr:`n_far`).
+        a new evaluation counts in ``n_far``).
 
         :attr:`max_overlap` is that of ``positions`` afterwards, also on a cache hit.
 
@@ -180,6 +180,6 @@ class Integrator(StepCounters, ABC):
     def advance(self, positions: NDArray[np.float64], time: float, duration: float) -> NDArray[np.float64]:
         """Integrate from ``time`` over exactly ``duration`` (units of mu a_p / k_n); return the positions.
 
-        The counters (:attr:`~Integrator.n_steps`, :attr:`~Integrator.n_stages`,
-        :attr:`~Integrator.n_far`) grow by what it took.
+        The counters (``n_steps``, ``n_stages``,
+        ``n_far``) grow by what it took.
         """

@@ -35,7 +35,7 @@ lambda_hat, lambda_floor)``.  The floor covers the contact-free start (lambda_ha
 that form within a step.  The products need the mobility of the touching particles only: K is zero
 outside the set C of particles in contact (with each other or the slope), so the nonzero
 eigenvalues of M K are those of ``K_CC M_CC`` and the iteration ``v <- M_CC K_CC v`` runs on C
-alone, at a cost of (|C|/N)^2 of a full product (what :attr:`n_far` counts for it).
+alone, at a cost of (|C|/N)^2 of a full product (what ``n_far`` counts for it).
 
 Step.  h is set by the flow: the largest relative displacement of neighbouring particles (pairs
 closer than the contact range at the start or the end of the step), and the wall-normal

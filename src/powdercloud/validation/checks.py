@@ -86,7 +86,7 @@ class Row:
     kind: str = "independent"
     """``independent`` (a published result computed otherwise), ``identity`` (two codings of one formula, or a
     kernel built from the reference itself: it checks the coding, not the physics) or ``derived`` (the
-    reference, or part of it, is our own derivation: :data:`KINDS`)."""
+    reference, or part of it, is our own derivation: :data:`~powdercloud.validation.checks.KINDS`)."""
 
 
 KINDS = ("independent", "identity", "derived")
@@ -124,7 +124,7 @@ def _row(
     kind: str = "independent",
 ) -> Row:
     """A relative comparison at :data:`TOLERANCE`; ``why`` is the note of a known limit, ``gap`` the
-    surface gap of a near-field row, ``kind`` what the reference is (:data:`KINDS`)."""
+    surface gap of a near-field row, ``kind`` what the reference is (:data:`~powdercloud.validation.checks.KINDS`)."""
     diff = ours / reference - 1
     lubrication = gap is not None and gap <= LUBRICATION_GAP * (1 + 1e-9)
     st = status(diff, TOLERANCE, expected, lubrication)
