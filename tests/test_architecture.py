@@ -33,6 +33,7 @@ ENGINE = {
     "front",
     "batched",
     "regime",
+    "inputs",
 }
 LAYER = {
     **{m: 0 for m in ENGINE},

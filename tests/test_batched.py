@@ -87,7 +87,7 @@ def interrupt_at_append(monkeypatch, k: int, hard: bool) -> None:
 
 
 def checkpoint_frames(root: Path, keys, name: str = rf.CHECKPOINT) -> list[int]:
-    return [int(rc.read_checkpoint(root / key / name)["frames"]) for key in keys]
+    return [int(rc.read_checkpoint(root / key / name).progress.frames) for key in keys]
 
 
 def same_observables(a: runs.Run, b: runs.Run) -> None:
@@ -243,8 +243,9 @@ def test_the_executor_is_checked_in_files_on_the_command_line_and_in_folders(spe
 
 
 def test_a_replica_that_becomes_unphysical_fails_alone(spec, spec_file, reference, tmp_path, monkeypatch):
-    """The circle's members stopped at frame 2 (3 frames written); the second member's checkpoint then has
-    a particle on top of another.  Run again from the command line: that member fails at once, with the
+    """The circle's members stopped at frame 2 (3 frames written); the second member, restored from its
+    checkpoint, then has a particle on top of another (put there in memory: a forged checkpoint is refused
+    by the folder's own check).  Run again from the command line: that member fails at once, with the
     message and the frames before it kept; the others finish as if nothing had happened, bit for bit.
     (Before, a try while another process holds a member's folder is refused and begins nothing.)"""
     root = tmp_path / "ens"
@@ -252,16 +253,21 @@ def test_a_replica_that_becomes_unphysical_fails_alone(spec, spec_file, referenc
     with pytest.raises(runs.RunInterrupted):
         run_ensemble(spec, root, checkpoint_every=0)
     monkeypatch.undo()
-    path = root / CIRCLE[1] / rf.CHECKPOINT
-    state = rc.read_checkpoint(path)
-    state["positions"][1] = state["positions"][0] + np.array([0.2, 0.0])  # an overlap of 1.8 a_p
-    rc.write_checkpoint(path, state)
     held = rf.RunLock(root / CIRCLE[2])  # another process at work on a member: the group does not begin
     assert held.acquire()
     with pytest.raises(runs.RunFolderError, match="in use by another powdercloud process"):
         run_ensemble(spec, root)
     held.release()
     assert [runs.open_run(root / key).status.message for key in CIRCLE[:2]] == ["its group stopped before it began"] * 2
+    target = rc.read_checkpoint(root / CIRCLE[1] / rf.CHECKPOINT).positions
+    restore = Replica.restore
+
+    def overlapping(self, state):
+        restore(self, state)
+        if np.array_equal(state["positions"], target):
+            self.positions[1] = self.positions[0] + np.array([0.2, 0.0])  # an overlap of 1.8 a_p
+
+    monkeypatch.setattr(Replica, "restore", overlapping)
     result = invoke("ensemble", spec_file, "--executor", "batched", "--out", root, "--quiet")
     assert result.exit_code == 1, result.output
     assert f"failed: {CIRCLE[1]}: an overlap of" in result.output and "5 finished" in result.output

@@ -281,7 +281,7 @@ def test_disk_full_loses_nothing_and_resumes_bit_for_bit(circle_run, tmp_path, m
     assert len(lines) == 1 and lines[0].startswith("error: no space left on device")
     assert f"--resume {out}" in lines[0]
     state = rc.read_checkpoint(out / rf.CHECKPOINT)
-    assert state["frames"] == 6 and rt.gsd_frame_count(out / rf.TRAJECTORY) == 6
+    assert state.progress.frames == 6 and rt.gsd_frame_count(out / rf.TRAJECTORY) == 6
     assert json.loads((out / rf.MANIFEST).read_text())["status"]["state"] == "interrupted"
     assert "interrupted" in ok("info", out).stdout
     monkeypatch.undo()  # the disk has space again

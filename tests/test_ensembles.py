@@ -170,7 +170,7 @@ def kill_a_running_member(root: Path, deadline_s: float = 120) -> str:
         for folder in sorted(root.glob("*/r*")):
             try:
                 manifest = json.loads((folder / rf.MANIFEST).read_text())
-                frames = rc.read_checkpoint(folder / rf.CHECKPOINT)["frames"]
+                frames = rc.read_checkpoint(folder / rf.CHECKPOINT).progress.frames
             except (OSError, ValueError, rc.CheckpointError):
                 continue
             if manifest["status"]["state"] == "running" and 3 <= frames < 90:
@@ -275,3 +275,38 @@ def test_the_status_table_counts_an_interrupted_member_apart_from_the_pending(tm
     assert header.split()[:8] == ["case", "runs", "finished", "skipped", "running", "interrupted", "failed", "pending"]
     assert circle.split()[1:8] == ["2", "1", "0", "0", "1", "0", "0"]
     assert triangle.split()[1:8] == ["1", "0", "0", "0", "0", "0", "1"]
+
+
+# ----------------------------------------------------------------------------- ensemble.json, one record
+
+
+def test_the_ensemble_manifest_is_one_record_read_and_written_in_one_place(tmp_path):
+    from powdercloud.ensemble import EnsembleRecord, prepare_folder, read_ensemble
+    from powdercloud.ensemble.folder import record_errors
+    from powdercloud.runs import RunError
+
+    spec = EnsembleSpec.from_dict({"ensemble": {"name": "rec", "replicas": 2}, "base": {"setup": {"n": 30}}})
+    prepare_folder(spec, tmp_path, 2)
+    first = read_ensemble(tmp_path)
+    assert isinstance(first, EnsembleRecord) and first.members == tuple(spec.members()) and first.sessions == 1
+    prepare_folder(spec, tmp_path, 2)
+    record_errors(tmp_path, {"r00": "boom"})
+    again = read_ensemble(tmp_path)
+    assert again.sessions == 2 and again.created == first.created and again.errors == {"r00": "boom"}
+    assert EnsembleRecord.from_dict(again.to_dict()) == again
+    old = again.to_dict()
+    del old["spec"]["executor"]  # written before the executor was a choice
+    assert EnsembleRecord.from_dict(old).executor == "dask"
+    path = tmp_path / "ensemble.json"
+    for text, words in (
+        (b"\xff\xfe not text", "not a readable ensemble manifest"),
+        (b"{", "not a readable ensemble manifest"),
+        (b'{"format": "x"}', "not a powdercloud ensemble"),
+    ):
+        path.write_bytes(text)
+        with pytest.raises(RunError, match=words) as info:
+            read_ensemble(tmp_path)
+        assert str(path) in str(info.value)
+    path.write_text(json.dumps({**again.to_dict(), "members": [{"case": "c"}]}))
+    with pytest.raises(RunError, match="damaged ensemble manifest"):
+        read_ensemble(tmp_path)

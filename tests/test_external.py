@@ -228,7 +228,7 @@ def test_the_example_configs_round_trip_through_toml(tmp_path):
     "function, params, words",
     [
         ("nosuchmodule:force", {}, "cannot import module 'nosuchmodule' (ModuleNotFoundError"),
-        ("powdercloud.external:nothing", {}, "module 'powdercloud.external' has no function 'nothing'"),
+        ("powdercloud.external:nothing", {}, "module 'powdercloud.external' defines no function 'nothing'"),
         ("powdercloud.external.cylinder", {}, "give the force as module:function"),
         ("test_external:wrong_shape", {}, "returned an array of shape (60, 2); a force returns newtons of shape (N, 3) = (60, 3)"),
         ("powdercloud.external:cylinder", {"centre_mm": [72.0, 0.0]}, "params.radius_mm is missing: give the cylinder's radius in mm"),
@@ -238,7 +238,7 @@ def test_the_example_configs_round_trip_through_toml(tmp_path):
 def test_a_bad_force_is_refused_before_the_run_on_one_line_that_says_what_to_do(function, params, words):
     spec = {**OBSTACLE_RUN, "forces": [{"function": function, "params": params}]}
     with pytest.raises(ConfigError) as err:
-        runs.plan(spec)
+        runs.plan(spec, allow_code=("nosuchmodule", "test_external", "powdercloud.external"))
     assert words in str(err.value) and "\n" not in str(err.value)
 
 

@@ -7,6 +7,7 @@ import io
 import logging
 import math
 import os
+import re
 
 import gsd.fl
 import gsd.hoomd
@@ -33,6 +34,12 @@ def sample_state():
         "step": 42,
         "frames": 5,
         "front_x": float("nan"),
+        "front_time": 123.456,
+        "wall_s": 1.5,
+        "progress_steps": 40,
+        "progress_stages": 400,
+        "radii": np.linspace(0.8, 1.2, 6),
+        "written": "2026-12-23T00:00:00+00:00",
         "run_id": "abc",
         "integrator": {"n_far": 17, "since": 0.25, "u_far": np.ones((6, 2)) / 3},
     }
@@ -42,7 +49,7 @@ def test_checkpoint_round_trip_is_exact(tmp_path):
     path = tmp_path / "c.ckpt"
     state = sample_state()
     rc.write_checkpoint(path, state)
-    back = rc.read_checkpoint(path)
+    back = rc.read_payload(path)
     assert back["positions"].tobytes() == state["positions"].tobytes()
     assert back["time"] == state["time"] and back["step"] == 42 and isinstance(back["step"], int)
     assert np.isnan(back["front_x"])
@@ -64,7 +71,58 @@ def test_damaged_checkpoint_is_detected(tmp_path, damage):
         data[:5] = b"XXXXX"
     path.write_bytes(bytes(data))
     with pytest.raises(rc.CheckpointError, match="damaged"):
+        rc.read_payload(path)
+
+
+def test_a_checkpoint_reads_as_its_record_and_back(tmp_path):
+    path = tmp_path / "c.ckpt"
+    rc.write_checkpoint(path, sample_state())
+    ckpt = rc.read_checkpoint(path)
+    assert ckpt.run_id == "abc" and ckpt.progress == rc.Progress(5, 1.5, ckpt.progress.front_x, 123.456, 40, 400)
+    assert ckpt.time == 123.456 and ckpt.step == 42 and ckpt.positions.shape == (6, 2)
+    assert set(ckpt.simulation) == {"positions", "time", "step", "integrator"}
+    rc.write_checkpoint(tmp_path / "again.ckpt", ckpt.payload())
+    first, again = rc.read_payload(path), rc.read_payload(tmp_path / "again.ckpt")
+    assert set(first) == set(again)  # the same layout
+    for key, value in first.items():
+        assert repr(again[key]) == repr(value), key
+
+
+@pytest.mark.parametrize(
+    "edit, what",
+    [
+        ({"frames": -5}, "frames = -5 is out of range"),
+        ({"frames": 0}, "frames = 0 is out of range"),
+        ({"frames": True}, "is not an integer"),
+        ({"frames": 2.5}, "is not an integer"),
+        ({"time": float("nan")}, "time = nan is out of range"),
+        ({"step": -1}, "step = -1 is out of range"),
+        ({"run_id": ""}, "names no run"),
+        ({"radii": np.ones(5)}, "are not N = 5 points"),
+        ({"radii": -np.ones(6)}, "not positive"),
+        ({"positions": np.full((6, 2), np.inf)}, "not finite"),
+        ({"positions": np.zeros((6, 4))}, "not in 2 or 3 dimensions"),
+        ({"wall_s": "soon"}, "is not a number"),
+    ],
+)
+def test_a_checkpoint_of_the_wrong_shape_is_refused_by_name(tmp_path, edit, what):
+    """Checksum-valid files whose fields are wrong (forged, or of another program) are refused, naming the field."""
+    path = tmp_path / "c.ckpt"
+    rc.write_checkpoint(path, {**sample_state(), **edit})
+    with pytest.raises(rc.CheckpointError, match=re.escape(what)):
         rc.read_checkpoint(path)
+
+
+def test_a_checkpoint_that_is_not_a_regular_file_is_not_opened(tmp_path):
+    """A FIFO would block a reader for ever, a link points outside the folder: neither is opened."""
+    fifo = tmp_path / "fifo.ckpt"
+    os.mkfifo(fifo)
+    with pytest.raises(rc.CheckpointError, match="is a FIFO, not a file"):
+        rc.read_checkpoint(fifo)
+    (tmp_path / "real.ckpt").write_bytes(b"x")
+    (tmp_path / "link.ckpt").symlink_to(tmp_path / "real.ckpt")
+    with pytest.raises(rc.CheckpointError, match="symbolic link"):
+        rc.read_checkpoint(tmp_path / "link.ckpt")
 
 
 def test_latest_checkpoint_falls_back_to_the_previous_and_reports(tmp_path):
@@ -73,12 +131,12 @@ def test_latest_checkpoint_falls_back_to_the_previous_and_reports(tmp_path):
     second = dict(sample_state(), frames=9)
     rc.write_checkpoint(main, first, keep_previous=prev)
     rc.write_checkpoint(main, second, keep_previous=prev)
-    assert rc.read_checkpoint(prev)["frames"] == 5
+    assert rc.read_payload(prev)["frames"] == 5
     state, path, problems = rc.latest_checkpoint(tmp_path)
-    assert state["frames"] == 9 and path == main and problems == []
+    assert state.progress.frames == 9 and path == main and problems == []
     main.write_bytes(main.read_bytes()[:-1] + b"!")
     state, path, problems = rc.latest_checkpoint(tmp_path)
-    assert state["frames"] == 5 and path == prev
+    assert state.progress.frames == 5 and path == prev
     assert len(problems) == 1 and "SHA-256" in problems[0]
 
 

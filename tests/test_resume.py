@@ -60,7 +60,7 @@ def start_and_wait_for_checkpoint(out: Path, min_frames: int = 5) -> tuple[subpr
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
         try:
-            frames = rc.read_checkpoint(out / rf.CHECKPOINT)["frames"]
+            frames = rc.read_checkpoint(out / rf.CHECKPOINT).progress.frames
         except rc.CheckpointError:
             frames = 0
         if frames >= min_frames:
@@ -82,7 +82,7 @@ def test_kill_9_then_resume_is_bit_identical(reference, tmp_path):
     proc.communicate()
     assert proc.returncode == -signal.SIGKILL
     state = rc.read_checkpoint(out / rf.CHECKPOINT)
-    assert 0 < state["frames"] < N_FRAMES, "killed too late: the run had finished"
+    assert 0 < state.progress.frames < N_FRAMES, "killed too late: the run had finished"
     assert json.loads((out / rf.MANIFEST).read_text())["status"]["state"] == "running"  # as the kill left it
 
     info = invoke("info", out)
@@ -110,8 +110,8 @@ def test_ctrl_c_stops_cleanly_and_resumes_bit_identical(reference, tmp_path):
     assert lines[-1].startswith("error: interrupted at t = ") and f"--resume {out}" in lines[-1]
     state = rc.read_checkpoint(out / rf.CHECKPOINT)
     # the stop comes at a frame, with a checkpoint of exactly what was written
-    assert state["frames"] == rt.gsd_frame_count(out / rf.TRAJECTORY)
-    assert state["frames"] == len(ro.read_observables(out / rf.OBSERVABLES))
+    assert state.progress.frames == rt.gsd_frame_count(out / rf.TRAJECTORY)
+    assert state.progress.frames == len(ro.read_observables(out / rf.OBSERVABLES))
     assert json.loads((out / rf.MANIFEST).read_text())["status"]["state"] == "interrupted"
     result = invoke("run", "--resume", out, "--quiet")
     assert result.exit_code == 0, result.stderr
@@ -126,8 +126,8 @@ def interrupted(tmp_path, monkeypatch) -> Path:
     result = invoke("run", *RUN, "--checkpoint-every", "0", "--quiet", "--out", out)
     monkeypatch.undo()  # the disk has space again
     assert result.exit_code == 2 and "no space left" in result.stderr
-    assert rc.read_checkpoint(out / rf.CHECKPOINT)["frames"] == 7
-    assert rc.read_checkpoint(out / rf.CHECKPOINT_PREV)["frames"] == 6
+    assert rc.read_checkpoint(out / rf.CHECKPOINT).progress.frames == 7
+    assert rc.read_checkpoint(out / rf.CHECKPOINT_PREV).progress.frames == 6
     return out
 
 

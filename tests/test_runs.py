@@ -62,7 +62,7 @@ def _start_and_kill(out: Path, overrides: dict) -> runs.Run:
     frames = 0
     while time.monotonic() < deadline and proc.poll() is None:
         try:
-            frames = rc.read_checkpoint(out / rf.CHECKPOINT)["frames"]
+            frames = rc.read_checkpoint(out / rf.CHECKPOINT).progress.frames
         except rc.CheckpointError:
             frames = 0
         if frames >= 5:
@@ -88,7 +88,7 @@ def test_python_start_kill_resume_gives_the_command_lines_files(cli_reference, t
     out = tmp_path / "py"
     killed = _start_and_kill(out, OVERRIDES)
     assert killed.state == "interrupted" and killed.status.state == "running"  # as the kill left it
-    assert 5 <= killed.checkpoint()[0]["frames"] < killed.frames_expected
+    assert 5 <= killed.checkpoint()[0].progress.frames < killed.frames_expected
 
     _resume_in_subprocess(out)
     run = runs.open_run(out)
@@ -245,12 +245,12 @@ def test_a_run_records_its_back_end_options_and_an_older_run_continues_in_float6
     cannot change a run when it is continued; a manifest from before they were recorded continues in
     float64 (the default then).  The config stays as given, so a copy can change the back end."""
     from powdercloud.mobility.auto import FMM_CROSSOVER_N
-    from powdercloud.runs import session
+    from powdercloud.runs import continuation
     from powdercloud.runs.manifest import Manifest
     from powdercloud.simulation import Simulation
 
     def restored(manifest):  # the simulation a resume of the run continues with
-        resolved, point = session.resume_point(tmp_path / "run", manifest)
+        resolved, point = continuation.resume_point(tmp_path / "run", manifest)
         return Simulation(point.configuration, resolved.params, resolved.method)
 
     overrides = {"setup.n": 40, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01}

@@ -24,7 +24,6 @@ rounding (tests/test_backends.py).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from functools import lru_cache, partial
 from typing import Any
@@ -38,7 +37,7 @@ from .integrators.base import StepCounters
 from .method import Method
 from .mobility.jaxback import default_tile, pair_velocities, require_jax
 from .params import PhysicalParams
-from .simulation import Frame, Trajectory, Writer
+from .simulation import Frame, Trajectory, Writer, frame_count
 from .state import Configuration
 
 __all__ = ["BATCHED_KERNELS", "contact_forces", "velocities", "Replica", "ReplicaBatch", "simulate_batched"]
@@ -286,7 +285,7 @@ class ReplicaBatch:
             If a replica becomes unphysical and no ``failed`` is given.
         """
         jnp = require_jax().numpy
-        n_frames = math.floor(t_end / self.interval + 1e-9)
+        n_frames = frame_count(t_end, self.interval)
         live = [k for k, r in enumerate(self.replicas) if r is not None]
         source = [self._slot(live[0]) if r is None else r for r in self.replicas]  # an empty slot computes a copy of the first
         x = np.stack([r.positions for r in source])

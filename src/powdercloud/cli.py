@@ -233,6 +233,18 @@ def _config_parameters() -> dict[str, inspect.Parameter]:
 _CONFIG_OPTIONS = _config_parameters()
 
 
+_ALLOW_CODE = Annotated[
+    Optional[list[str]],
+    _opt(
+        "--allow-code",
+        metavar="MODULE",
+        help="Let the configuration's [[forces]] name functions of MODULE (or a package above it), repeatable; "
+        "without it only the built-in forces are imported, so a configuration received from someone else runs no code of theirs.",
+        rich_help_panel=_OUTPUT,
+    ),
+]
+
+
 def _run_options(
     target: Annotated[
         Optional[str], typer.Argument(metavar="[SETUP|CONFIG.toml|MANIFEST.json|STATE.txt]", help=_TARGET_HELP, show_default=False)
@@ -288,6 +300,7 @@ def _run_options(
             rich_help_panel=_OUTPUT,
         ),
     ] = None,
+    allow_code: _ALLOW_CODE = None,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="No progress bar or info messages (batch jobs); warnings and errors still show.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Debug messages, and a full traceback on errors.")] = False,
 ) -> None:
@@ -303,6 +316,7 @@ def run(
     checkpoint_every=60.0,
     dry_run=False,
     set_=None,
+    allow_code=None,
     quiet=False,
     debug=False,
     **fields: Any,
@@ -337,9 +351,9 @@ def run(
                     f"{', '.join(extra)} cannot be used with --resume: a run continues with the settings in its manifest "
                     f"(--t-end-ms extends it); to change them start a new run: powdercloud run {resume}/manifest.json --out NEW_DIR"
                 )
-            _resume(Path(resume), checkpoint_every, quiet, console, given.get("run.t_end_ms"))
+            _resume(Path(resume), checkpoint_every, quiet, console, given.get("run.t_end_ms"), tuple(allow_code or ()))
         else:
-            _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, console, by_set=by_set)
+            _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, console, by_set=by_set, allow_code=tuple(allow_code or ()))
 
 
 _OWN = inspect.signature(_run_options, eval_str=True)
@@ -402,8 +416,8 @@ def _labels(given: dict[str, Any], by_set: dict[str, Any]) -> dict[str, str]:
     return labels | {k: f"--set {k}" for k in by_set}
 
 
-def _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, console, by_set) -> None:
-    the_plan = runs.plan(target, given, labels=_labels(given, by_set))
+def _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, console, by_set, allow_code) -> None:
+    the_plan = runs.plan(target, given, labels=_labels(given, by_set), allow_code=allow_code)
     run_dir = Path(out) if out is not None else runs.default_run_dir(the_plan.config)
     the_plan.check_disk(run_dir)
     for line in the_plan.settings_text(run_dir).splitlines():
@@ -418,18 +432,18 @@ def _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, cons
         checkpoint_every=checkpoint_every,
         progress=not quiet,
         console=console,
-        command=_command(target, given, run_dir, checkpoint_every),
+        command=_command(target, given, run_dir, checkpoint_every) + "".join(f" --allow-code {m}" for m in allow_code),
     )
     _finished(run)
 
 
-def _resume(run_dir: Path, checkpoint_every: float, quiet: bool, console, t_end_ms: float | None) -> None:
+def _resume(run_dir: Path, checkpoint_every: float, quiet: bool, console, t_end_ms: float | None, allow_code: tuple[str, ...]) -> None:
     with contextlib.suppress(runs.RunError):
         run = runs.open_run(run_dir)
         if run.state == "finished" and not run.problems and t_end_ms in (None, run.config.run.t_end_ms):
             typer.echo(f"{run_dir}: the run is already finished (t = {run.config.run.t_end_ms:g} ms); nothing to do")
             return
-    _finished(runs.resume(run_dir, t_end_ms=t_end_ms, checkpoint_every=checkpoint_every, progress=not quiet, console=console))
+    _finished(runs.resume(run_dir, t_end_ms=t_end_ms, checkpoint_every=checkpoint_every, progress=not quiet, console=console, allow_code=allow_code))
 
 
 def _finished(run: runs.Run) -> None:
@@ -591,6 +605,7 @@ def ensemble(
     retries: Annotated[
         int, _opt("--retries", help="Tries again of a run whose task raised, >= 0, before it is reported. Default 2.", min=0, rich_help_panel=_DASK)
     ] = 2,
+    allow_code: _ALLOW_CODE = None,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="No progress display; warnings and errors still show.")] = False,
     debug: Annotated[bool, _opt("--debug", help="Debug messages, and a full traceback on errors.")] = False,
 ) -> None:
@@ -622,6 +637,7 @@ def ensemble(
             progress=not quiet,
             console=console,
             executor=executor,
+            allow_code=tuple(allow_code or ()),
         )
         typer.echo(final.table())
         if final.count("failed") or not final.done:

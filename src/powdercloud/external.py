@@ -32,6 +32,15 @@ A run names its forces by import path in its configuration, so that the run repe
     centre_mm = [60.0, 0.0]
     radius_mm = 15.0
 
+Code runs only when asked.  A configuration names the built-in forces (:data:`BUILT_IN`) freely; a
+function of any other module is imported only when that module is allowed on the command line
+(``--allow-code MODULE``) or in the Python call (``allow_code=["MODULE"]``): a configuration or an
+ensemble specification received from someone else then runs no code of theirs unasked, not even
+under ``--dry-run``, which says what it would import.  The path is ``module:function``, a function
+defined in that module (no attribute walk, nothing re-exported), and the module is never taken from
+the current folder unless that folder is on ``PYTHONPATH``.  A run records the module's source hash,
+and resuming it needs the same permission and refuses a changed source.
+
 In Python, :class:`Force` (``Force.from_path(...)`` or ``Force(function, params)``) goes to
 :func:`powdercloud.simulation.simulate` and :class:`~powdercloud.simulation.Simulation`.
 :class:`ExternalForces` converts between SI and the engine's units (paper §4.4) once, for the model.
@@ -42,11 +51,13 @@ Built in: :func:`cylinder` (a rigid vertical cylinder standing on the slope) and
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib
 import math
+import os
 import sys
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -57,7 +68,22 @@ from numpy.typing import NDArray
 from .params import PhysicalParams
 from .state import get_plane
 
-__all__ = ["Force", "ForceParams", "ForceError", "ExternalForces", "stiff", "cylinder", "cylinder_touching", "slope_change", "FD_STEP"]
+__all__ = [
+    "Force",
+    "ForceParams",
+    "ForceError",
+    "ExternalForces",
+    "stiff",
+    "cylinder",
+    "cylinder_touching",
+    "slope_change",
+    "FD_STEP",
+    "BUILT_IN",
+    "is_allowed",
+]
+
+BUILT_IN = ("powdercloud.external:cylinder", "powdercloud.external:slope_change")
+"""The forces a configuration may name without permission."""
 
 ForceFunction = Callable[[NDArray[np.float64], NDArray[np.float64], float, "ForceParams"], Any]
 """``f(positions_m, radii_m, time_s, params) -> forces_N`` (module docstring)."""
@@ -158,36 +184,51 @@ class Force:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def from_path(cls, path: str, params: Mapping[str, Any] | None = None) -> Force:
-        """The force named ``"package.module:function"``, imported.
+    def from_path(cls, path: str, params: Mapping[str, Any] | None = None, allow_code: Collection[str] = ()) -> Force:
+        """The force named ``"package.module:function"``: a built-in one (:data:`BUILT_IN`), or a
+        function defined in a module that ``allow_code`` names (the module, or a package above it),
+        imported.
 
         Raises
         ------
         ForceError
-            If the path is not ``module:function``, the module cannot be imported, or it has no
-            such callable; the message says what to give.
+            If the path is not ``module:function``, names code that is not allowed (saying how to
+            allow it), the module cannot be imported, or it defines no such function.
         """
-        module_name, colon, name = str(path).partition(":")
-        example = "e.g. powdercloud.external:cylinder"
-        if not colon or not module_name or not name:
-            raise ForceError(f"force {path!r}: name it as module:function, {example}")
+        module_name, name = _split(path)
+        if not is_allowed(path, allow_code):
+            raise ForceError(
+                f"force {path!r} is code of module {module_name!r}, outside powdercloud's built-in forces; it is not imported "
+                f"unless you allow it: powdercloud run ... --allow-code {module_name} (in Python: allow_code=[{module_name!r}])"
+            )
         try:
-            module = importlib.import_module(module_name)
+            with _without_current_folder():
+                module = importlib.import_module(module_name)
         except Exception as exc:  # noqa: BLE001 - any failure to import is the user's module's, said on one line
             raise ForceError(
                 f"force {path!r}: cannot import module {module_name!r} ({type(exc).__name__}: {exc}); install it or put its folder on PYTHONPATH"
             ) from None
-        function: Any = module
-        for part in name.split("."):
-            function = getattr(function, part, None)
-        if not callable(function):
-            raise ForceError(f"force {path!r}: module {module_name!r} has no function {name!r}; {example}")
+        function = getattr(module, name, None)
+        if not callable(function) or getattr(function, "__module__", None) != module_name:
+            raise ForceError(f"force {path!r}: module {module_name!r} defines no function {name!r}; e.g. powdercloud.external:cylinder")
         return cls(function, dict(params or {}))
+
+    @classmethod
+    def imported(cls, path: str) -> Callable | None:
+        """The function ``path`` names if its module is imported already (nothing is imported), else None."""
+        module_name, name = _split(path)
+        function = getattr(sys.modules.get(module_name), name, None)
+        return function if callable(function) and getattr(function, "__module__", None) == module_name else None
 
     @property
     def path(self) -> str:
         """The import path ``module:qualname`` of the function."""
         return f"{self.function.__module__}:{self.function.__qualname__}"
+
+    @property
+    def built_in(self) -> bool:
+        """Whether it is one of powdercloud's own forces (:data:`BUILT_IN`)."""
+        return self.path in BUILT_IN
 
     @property
     def touching(self) -> ForceFunction | None:
@@ -203,6 +244,34 @@ class Force:
         if not source or not Path(source).is_file():
             return None
         return hashlib.sha256(Path(source).read_bytes()).hexdigest()
+
+
+def _split(path: str) -> tuple[str, str]:
+    """``module:function`` as its two parts, or a ForceError saying how to name a force."""
+    module_name, colon, name = str(path).partition(":")
+    if not (colon and module_name and name.isidentifier() and all(p.isidentifier() for p in module_name.split("."))):
+        raise ForceError(f"force {path!r}: name it as module:function (a function defined in that module), e.g. powdercloud.external:cylinder")
+    return module_name, name
+
+
+def is_allowed(path: str, allow_code: Collection[str]) -> bool:
+    """Whether the force ``path`` may be imported: built in, or its module (or a package above it) in ``allow_code``."""
+    module_name, _ = _split(path)
+    return path in BUILT_IN or any(module_name == m or module_name.startswith(f"{m}.") for m in allow_code)
+
+
+@contextlib.contextmanager
+def _without_current_folder() -> Iterator[None]:
+    """Import with the current folder off ``sys.path`` (``python -m`` and an interactive shell put it
+    first), unless ``PYTHONPATH`` names it: code is never picked up from where a file was received."""
+    here = os.path.realpath(os.getcwd())
+    asked = {os.path.realpath(p) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p}
+    saved = list(sys.path)
+    sys.path[:] = [p for p in sys.path if os.path.realpath(p or ".") != here or here in asked]
+    try:
+        yield
+    finally:
+        sys.path[:] = saved
 
 
 class ExternalForces:

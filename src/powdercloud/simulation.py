@@ -21,7 +21,24 @@ from .params import PhysicalParams
 from .progress import RunProgress
 from .state import Configuration
 
-__all__ = ["Frame", "Trajectory", "Simulation", "simulate"]
+__all__ = ["Frame", "Trajectory", "Simulation", "simulate", "GRID_TOLERANCE", "frame_count", "on_frame_grid"]
+
+GRID_TOLERANCE = 1e-9
+"""How far (relative) a time may be from a multiple of the frame interval and still be on its grid."""
+
+
+def frame_count(t_end: float, interval: float) -> int:
+    """The frame intervals from t = 0 to the last multiple of ``interval`` not after ``t_end`` (any
+    units, the same for both), a time within :data:`GRID_TOLERANCE` of a multiple counting as on it:
+    the one rule of the engines, the configuration and the run folder's checks."""
+    ratio = t_end / interval
+    return math.floor(ratio + GRID_TOLERANCE * max(1.0, abs(ratio)))
+
+
+def on_frame_grid(t: float, interval: float) -> bool:
+    """Whether ``t`` is a whole number of ``interval`` (within :data:`GRID_TOLERANCE`, as :func:`frame_count`)."""
+    ratio = t / interval
+    return abs(ratio - round(ratio)) <= GRID_TOLERANCE * max(1.0, abs(ratio))
 
 
 @dataclass(frozen=True)
@@ -177,13 +194,13 @@ class Simulation:
         if not (frame_interval > 0 and math.isfinite(frame_interval)):
             raise ValueError(f"frame interval must be positive, got {frame_interval!r}")
         first = round(self.time / frame_interval)
-        if abs(first * frame_interval - self.time) > 1e-9 * max(frame_interval, self.time):
+        if not on_frame_grid(self.time, frame_interval):
             raise ValueError(
                 f"the run is at t = {self.time:.6g}, not on the frame grid of interval {frame_interval:.6g}; "
                 "continue it with the frame interval it was started with"
             )
         writers = list(writers)
-        n_frames = math.floor(t_end / frame_interval + 1e-9)  # the last frame is at or before t_end
+        n_frames = frame_count(t_end, frame_interval)  # the last frame is at or before t_end
         if not self._written:
             self._emit(writers)
         for k in range(first + 1, n_frames + 1):

@@ -122,8 +122,11 @@ def load_trajectory(item) -> tuple[Any, str | None]:
     and the folder it came from (None for a Trajectory)."""
     if hasattr(item, "frames") and hasattr(item, "config"):
         return item, None
-    from ..runs import read_run
+    from ..runs import RunFolderError, open_run, read_run
 
+    untrusted = open_run(item).check().untrusted
+    if untrusted:
+        raise RunFolderError(f"{item} is not analysed, since its files disagree: {untrusted[0]}")
     return read_run(item), str(item)
 
 

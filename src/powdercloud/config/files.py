@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..inputs import InputError, read_input
 from .errors import ConfigError
 from .tables import RunConfig, config_from_dict
 
@@ -28,7 +29,9 @@ def load_config(path: str | Path) -> RunConfig:
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_input(path, "config file")
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
     except OSError as exc:
         raise ConfigError(f"cannot read config file {path}: {exc.strerror or exc}; check the path") from None
     try:

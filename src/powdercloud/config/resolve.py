@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -20,6 +20,7 @@ from ..integrators import get_integrator
 from ..method import Method
 from ..mobility import resolved_options
 from ..params import PhysicalParams
+from ..simulation import frame_count, on_frame_grid
 from ..state import Configuration
 from .errors import ConfigError
 from .feasibility import check_feasible
@@ -112,7 +113,9 @@ def default_t_end_ms(a_p_mm: float) -> float:
         return DEFAULT_T_END_MS
 
 
-def resolve(config: RunConfig, labels: Mapping[str, str] | None = None, *, initial_state: Configuration | None = None) -> ResolvedRun:
+def resolve(
+    config: RunConfig, labels: Mapping[str, str] | None = None, *, initial_state: Configuration | None = None, allow_code: Collection[str] = ()
+) -> ResolvedRun:
     """Fill the defaults of ``config`` and check the time step rule.
 
     The plane is the set-up's (a file's own); N of a file set-up is the file's.  The step rule is the
@@ -128,6 +131,9 @@ def resolve(config: RunConfig, labels: Mapping[str, str] | None = None, *, initi
     initial_state : Configuration, optional
         The initial state when it is given rather than built (:func:`powdercloud.runs.plan` of a
         Configuration): a file set-up's N is then its N, and no file is read.
+    allow_code : collection of str
+        Modules (or packages) whose functions the configuration's ``[[forces]]`` may name besides the
+        built-in ones (:data:`powdercloud.external.BUILT_IN`); nothing else is imported.
 
     Raises
     ------
@@ -166,7 +172,13 @@ def resolve(config: RunConfig, labels: Mapping[str, str] | None = None, *, initi
     fi = fi_ms * 1e-3 / tu
     if not (math.isfinite(t_end) and math.isfinite(fi) and (dt is None or math.isfinite(dt))):
         raise ConfigError("times are not finite in units of mu a_p / k_n; check t_end_ms, dt_s and the physics")
-    n_frames = math.ceil(t_end / fi - 1e-9)
+    if not on_frame_grid(t_end, fi):
+        below = frame_count(t_end, fi) * fi_ms
+        raise ConfigError(
+            f"{name('run.t_end_ms')} = {t_end_ms!r} ms is not a whole number of frame intervals ({name('run.frame_interval_ms')} = {fi_ms!r} ms), "
+            f"so its last frame would fall before it; give {below:.6g} ms or {below + fi_ms:.6g} ms, or another frame interval"
+        )
+    n_frames = frame_count(t_end, fi)
     steps_per_frame = integrator.steps_for(fi, dt) if integrator.fixed_step and dt is not None else None
     n = initial_state.n if initial_state is not None else _particle_count(config.setup, params)
     full = config.model_copy(
@@ -175,17 +187,17 @@ def resolve(config: RunConfig, labels: Mapping[str, str] | None = None, *, initi
             "run": r.model_copy(update={"t_end_ms": t_end_ms, "frame_interval_ms": fi_ms, "dt_s": dt_s}),
         }
     )
-    forces = tuple(_force(k, f) for k, f in enumerate(config.forces))
+    forces = tuple(_force(k, f, allow_code) for k, f in enumerate(config.forces))
     resolved = ResolvedRun(full, params, plane, t_end, fi, dt, dt_default, dt_limit, n_frames, steps_per_frame, forces)
     for warning in check_feasible(resolved):
         log.warning("%s", warning)
     return resolved
 
 
-def _force(k: int, force: ForceConfig) -> Force:
-    """The force of the k-th ``[[forces]]`` table, imported."""
+def _force(k: int, force: ForceConfig, allow_code: Collection[str]) -> Force:
+    """The force of the k-th ``[[forces]]`` table, imported if built in or allowed (:meth:`~powdercloud.external.Force.from_path`)."""
     try:
-        return Force.from_path(force.function, force.params)
+        return Force.from_path(force.function, force.params, allow_code)
     except ForceError as exc:
         raise ConfigError(f"forces[{k}]: {exc}") from None
 

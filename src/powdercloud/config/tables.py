@@ -260,7 +260,7 @@ class ForceConfig(_Table):
             return v
         path = Force(v).path
         try:
-            found = Force.from_path(path).function
+            found = Force.imported(path)
         except ForceError:
             found = None
         if found is not v:

@@ -11,7 +11,8 @@
 =========================  ============================================================================
 
 Modules: :mod:`.spec`, :mod:`.folder` (the ensemble's manifest, what a session does),
-:mod:`.execute` (Dask), :mod:`.batched` (the batched executor), :mod:`.status`.
+:mod:`.execute` (Dask), :mod:`.batched` (the batched executor), :mod:`.status`, :mod:`.record`
+(``ensemble.json``: one record, one reader, one writer).
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ from __future__ import annotations
 from .batched import run_batched
 from .execute import default_slots, local_cluster, run_ensemble, run_member
 from .folder import prepare_folder
+from .record import ENSEMBLE_MANIFEST, EnsembleRecord, read_ensemble
 from .spec import EXECUTORS, EnsembleSpec, EnsembleSpecError, Member, load_spec, member_seed
-from .status import ENSEMBLE_MANIFEST, EnsembleStatus, MemberStatus, ensemble_status, read_ensemble
+from .status import EnsembleStatus, MemberStatus, ensemble_status
 
 __all__ = [
     "EnsembleSpec",
@@ -37,6 +39,7 @@ __all__ = [
     "default_slots",
     "ensemble_status",
     "read_ensemble",
+    "EnsembleRecord",
     "EnsembleStatus",
     "MemberStatus",
     "ENSEMBLE_MANIFEST",

@@ -6,7 +6,7 @@ ensemble's groups (:meth:`~.spec.EnsembleSpec.groups`: members equal but for the
 one after the other, each as one :class:`~powdercloud.batched.ReplicaBatch` on JAX's default device (a
 GPU where there is one).  Every member is an ordinary run folder, ``<ensemble>/<case>/r<k>``, written by
 the runs' own code (:func:`~powdercloud.runs.session.open_new` and
-:func:`~powdercloud.runs.session.resume_point`, a :class:`~powdercloud.runs.supervise.Recording` with its
+:func:`~powdercloud.runs.continuation.resume_point`, a :class:`~powdercloud.runs.supervise.Recording` with its
 recorder, the manifest's one writer): ``powdercloud info``, ``analyze`` and
 :func:`~powdercloud.runs.open_run` read it as any run, and its manifest's
 :class:`~powdercloud.runs.records.Batch` record names its group and slot.
@@ -39,10 +39,11 @@ from ..batched import Replica, ReplicaBatch
 from ..config import ConfigError, ResolvedRun
 from ..progress import RunProgress
 from ..runs import DEFAULT_CHECKPOINT_EVERY, RunFolderError, open_run, plan
+from ..runs.checkpoint import Progress
+from ..runs.continuation import resume_point
 from ..runs.files import MANIFEST, RunLock
 from ..runs.manifest import Batch
-from ..runs.recorder import Progress
-from ..runs.session import lock_folder, open_new, resume_point
+from ..runs.session import lock_folder, open_new
 from ..runs.supervise import Recording, StatusBook, StopRequested, ending, run_log, stop_on_signals
 from .folder import members_to_do, record_errors
 from .spec import EnsembleSpec, Member

@@ -59,6 +59,7 @@ def run_member(
     threads_per_run: int = 1,
     after: Callable | None = None,
     checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY,
+    allow_code: Collection[str] = (),
 ) -> dict[str, Any]:
     """Bring one member to its end: skip it if finished, resume it if interrupted, else start it.
 
@@ -78,16 +79,18 @@ def run_member(
     before = numba.get_num_threads()
     numba.set_num_threads(max(1, min(int(threads_per_run), getattr(numba.config, "NUMBA_NUM_THREADS"))))  # noqa: B009
     try:
-        return _run_member(folder, m, base, after, checkpoint_every)
+        return _run_member(folder, m, base, after, checkpoint_every, tuple(allow_code))
     finally:
         numba.set_num_threads(before)
 
 
-def _run_member(folder: Path, m: Member, base: Mapping[str, Any], after: Callable | None, checkpoint_every: float) -> dict[str, Any]:
+def _run_member(
+    folder: Path, m: Member, base: Mapping[str, Any], after: Callable | None, checkpoint_every: float, allow_code: tuple[str, ...]
+) -> dict[str, Any]:
     deadline = time.monotonic() + LOCK_WAIT_S
     while True:
         try:
-            action, run = _bring_to_end(folder, m, base, checkpoint_every)
+            action, run = _bring_to_end(folder, m, base, checkpoint_every, allow_code)
             break
         except RunFailed as exc:
             run = open_run(folder)
@@ -126,13 +129,13 @@ def _run_member(folder: Path, m: Member, base: Mapping[str, Any], after: Callabl
     }
 
 
-def _bring_to_end(folder: Path, m: Member, base: Mapping[str, Any], checkpoint_every: float):
+def _bring_to_end(folder: Path, m: Member, base: Mapping[str, Any], checkpoint_every: float, allow_code: tuple[str, ...]):
     if (folder / MANIFEST).exists():
         run = open_run(folder)
         if run.state in ("finished", "failed"):
             return "skipped", run
-        return "resumed", resume(folder, checkpoint_every=checkpoint_every)
-    return "started", start(dict(base), folder, overrides=m.overrides, checkpoint_every=checkpoint_every)
+        return "resumed", resume(folder, checkpoint_every=checkpoint_every, allow_code=allow_code)
+    return "started", start(dict(base), folder, overrides=m.overrides, checkpoint_every=checkpoint_every, allow_code=allow_code)
 
 
 # ----------------------------------------------------------------------------- the ensemble
@@ -211,6 +214,7 @@ def run_ensemble(
     only: Collection[str] | None = None,
     poll_s: float = 2.0,
     executor: str | None = None,
+    allow_code: Collection[str] = (),
 ) -> EnsembleStatus:
     """Run every member of ``spec`` in ``out_dir`` on Dask (or batched), and return how the ensemble ends.
 
@@ -248,6 +252,9 @@ def run_ensemble(
         not finished.
     poll_s : float
         Seconds between refreshes of the progress display.
+    allow_code : collection of str
+        Modules whose functions the spec's ``[[base.forces]]`` may name besides the built-in ones
+        (:data:`powdercloud.external.BUILT_IN`); the workers import nothing else.
     """
     if executor is not None:
         spec = dataclasses.replace(spec, executor=executor)  # validated again: a batched ensemble must batch
@@ -281,6 +288,7 @@ def run_ensemble(
                 threads_per_run,
                 after,
                 checkpoint_every,
+                tuple(allow_code),
                 key=f"powdercloud-{spec.name}-{m.key}",
                 retries=retries,
                 pure=False,

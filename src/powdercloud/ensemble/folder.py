@@ -4,16 +4,16 @@ folders (:mod:`powdercloud.runs`); how an ensemble stands is read by :mod:`.stat
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import os
 from collections.abc import Collection, Mapping
 from pathlib import Path
 
 from ..runs import RunFolderError
-from ..runs.files import atomic_write
 from ..runs.manifest import environment, now
+from .record import ENSEMBLE_MANIFEST, EnsembleRecord, read_ensemble, write_ensemble
 from .spec import EnsembleSpec, Member
-from .status import ENSEMBLE_FORMAT, ENSEMBLE_MANIFEST, ensemble_status
+from .status import ensemble_status
 
 __all__ = ["prepare_folder", "members_to_do", "record_errors"]
 
@@ -33,33 +33,21 @@ def prepare_folder(spec: EnsembleSpec, out_dir: str | os.PathLike, slots: int, s
     root = Path(out_dir)
     root.mkdir(parents=True, exist_ok=True)
     members = spec.members()
-    path = root / ENSEMBLE_MANIFEST
-    record = {
-        "format": ENSEMBLE_FORMAT,
-        "format_version": 1,
-        "created": now(),
-        "spec": spec.to_dict(),
-        "members": [m.to_dict() for m in members],
-        "slots": slots,
-        "skipped": sorted(skipped),
-        "environment": environment().model_dump(),
-    }
-    if path.exists():
-        old = json.loads(path.read_text())
-        old_spec = {"executor": "dask", **old.get("spec", {})}  # written before there was a choice
-        if old.get("members") != record["members"] or {**old_spec, "executor": spec.executor} != record["spec"]:
+    record = EnsembleRecord(spec.to_dict(), tuple(members), slots, now(), environment().model_dump(), tuple(sorted(skipped)))
+    if (root / ENSEMBLE_MANIFEST).exists():
+        old = read_ensemble(root)
+        if old.members != record.members or {**old.spec, "executor": spec.executor} != record.spec:
             raise RunFolderError(
-                f"{root} holds another ensemble ({old_spec.get('name')!r}, {len(old.get('members', []))} runs); "
+                f"{root} holds another ensemble ({old.name!r}, {len(old.members)} runs); "
                 "give a new --out folder, or the same specification to continue it"
             )
-        if old_spec["executor"] != spec.executor:
+        if old.executor != spec.executor:
             raise RunFolderError(
-                f"{root} holds this ensemble run with executor {old_spec['executor']!r}; continue it with --executor "
-                f"{old_spec['executor']} (its members go on as they began), or give a new --out folder"
+                f"{root} holds this ensemble run with executor {old.executor!r}; continue it with --executor "
+                f"{old.executor} (its members go on as they began), or give a new --out folder"
             )
-        record["created"] = old.get("created", record["created"])
-        record["sessions"] = int(old.get("sessions", 1)) + 1
-    atomic_write(path, (json.dumps(record, indent=1) + "\n").encode())
+        record = dataclasses.replace(record, created=old.created or record.created, sessions=old.sessions + 1)
+    write_ensemble(root, record)
     return members
 
 
@@ -88,8 +76,4 @@ def members_to_do(spec: EnsembleSpec, out_dir: str | os.PathLike, slots: int, on
 
 def record_errors(root: Path, errors: Mapping[str, str]) -> None:
     """Record the session's errors (member key -> message) in the ensemble manifest."""
-    path = root / ENSEMBLE_MANIFEST
-    data = json.loads(path.read_text())
-    data["errors"] = dict(errors)
-    data["updated"] = now()
-    atomic_write(path, (json.dumps(data, indent=1) + "\n").encode())
+    write_ensemble(root, read_ensemble(root).with_errors(errors, now()))

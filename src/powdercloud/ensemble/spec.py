@@ -55,6 +55,7 @@ import numpy as np
 
 from ..batched import BATCHED_KERNELS
 from ..config import ConfigError, RunConfig, apply_overrides, config_from_dict
+from ..inputs import InputError, read_input
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -336,9 +337,13 @@ def load_spec(path: str | Path) -> EnsembleSpec:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(read_input(path, "ensemble file").decode("utf-8"))
+    except InputError as exc:
+        raise EnsembleSpecError(str(exc)) from None
     except OSError as exc:
         raise EnsembleSpecError(f"cannot read ensemble file {path}: {exc.strerror or exc}; check the path") from None
+    except UnicodeDecodeError:
+        raise EnsembleSpecError(f"{path}: not a text (UTF-8) file; give an ensemble TOML like examples/ensemble.toml") from None
     except tomllib.TOMLDecodeError as exc:
         raise EnsembleSpecError(f"{path}: malformed TOML: {exc}; fix the syntax (see examples/ensemble.toml)") from None
     return EnsembleSpec.from_dict(data, str(path))

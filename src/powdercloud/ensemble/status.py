@@ -9,23 +9,18 @@ machine) and without a folder here is ``skipped``.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from ..progress import format_duration
 from ..runs import RunError, open_run
 from ..runs.files import MANIFEST
+from .record import read_ensemble
 from .spec import Member
 
-__all__ = ["ENSEMBLE_MANIFEST", "MemberStatus", "EnsembleStatus", "read_ensemble", "ensemble_status"]
-
-ENSEMBLE_MANIFEST = "ensemble.json"
-"""The ensemble's own manifest in its folder: its spec, its members, the slots and the environment."""
-ENSEMBLE_FORMAT = "powdercloud-ensemble"
+__all__ = ["MemberStatus", "EnsembleStatus", "ensemble_status"]
 
 
 @dataclass(frozen=True)
@@ -112,26 +107,6 @@ class EnsembleStatus:
         return "\n".join(lines)
 
 
-def read_ensemble(path: str | os.PathLike) -> dict[str, Any]:
-    """The ensemble manifest of a folder.
-
-    Raises
-    ------
-    RunError
-        If the folder holds no ensemble manifest.
-    """
-    p = Path(path) / ENSEMBLE_MANIFEST
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise RunError(f"{path} is not an ensemble folder (no {ENSEMBLE_MANIFEST}); give the --out folder of powdercloud ensemble") from None
-    except (OSError, ValueError) as exc:
-        raise RunError(f"{p} is unreadable ({exc})") from None
-    if data.get("format") != ENSEMBLE_FORMAT:
-        raise RunError(f"{p} is not a powdercloud ensemble manifest")
-    return data
-
-
 def _member_status(root: Path, member: Member, skipped: bool) -> MemberStatus:
     folder = root / member.key
     if not (folder / MANIFEST).exists():
@@ -149,12 +124,6 @@ def _member_status(root: Path, member: Member, skipped: bool) -> MemberStatus:
 def ensemble_status(path: str | os.PathLike) -> EnsembleStatus:
     """Read how the ensemble in ``path`` stands (works while another process runs it)."""
     root = Path(path)
-    data = read_ensemble(root)
-    members = [Member.from_dict(m) for m in data["members"]]
-    skipped = set(data.get("skipped", ()))
-    return EnsembleStatus(
-        root,
-        str(data.get("spec", {}).get("name", root.name)),
-        tuple(_member_status(root, m, m.key in skipped) for m in members),
-        int(data.get("slots", 1)),
-    )
+    record = read_ensemble(root)
+    skipped = set(record.skipped)
+    return EnsembleStatus(root, record.name or root.name, tuple(_member_status(root, m, m.key in skipped) for m in record.members), record.slots)

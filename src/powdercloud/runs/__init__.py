@@ -10,10 +10,13 @@
 =========================  ==========================================================================
 
 One module per concern: :mod:`.plan` (a run resolved, nothing written), :mod:`.session` (start
-and resume a run in its folder), :mod:`.supervise` (the loop, signals, log, threads, the status),
-:mod:`.manifest` (the typed records, one reader and one writer), :mod:`.files` (layout, atomic
-files, the lock), :mod:`.checkpoint`, :mod:`.trajectory` (GSD), :mod:`.observables`,
-:mod:`.recorder` (the frame writer), :mod:`.run` (reading), :mod:`.thinning`, :mod:`.errors`.
+and resume a run in its folder), :mod:`.continuation` (where an interrupted run continues),
+:mod:`.integrity` (the folder read once and checked against itself), :mod:`.supervise` (the loop,
+signals, log, threads, the status), :mod:`.manifest` (the typed records, one reader and one
+writer), :mod:`.files` (layout, atomic files, the lock, files that are not the folder's own),
+:mod:`.checkpoint` (the :class:`~.checkpoint.RunCheckpoint` record), :mod:`.trajectory` (GSD),
+:mod:`.observables`, :mod:`.recorder` (the frame writer), :mod:`.run` (reading), :mod:`.thinning`,
+:mod:`.errors`.
 """
 
 from __future__ import annotations

@@ -21,6 +21,7 @@ import contextlib
 import errno
 import os
 import socket
+import stat
 import weakref
 from pathlib import Path
 
@@ -35,6 +36,7 @@ __all__ = [
     "CHECKPOINT_PREV",
     "RUN_LOG",
     "LOCK",
+    "REJECTED",
     "RUN_FILES",
     "fsync_path",
     "replaced_atomically",
@@ -43,6 +45,8 @@ __all__ = [
     "remove_temporaries",
     "RunLock",
     "FolderIdentity",
+    "linked_files",
+    "refuse_linked_files",
 ]
 
 MANIFEST = "manifest.json"
@@ -53,7 +57,9 @@ CHECKPOINT = "checkpoint.ckpt"
 CHECKPOINT_PREV = "checkpoint.prev.ckpt"
 RUN_LOG = "run.log"
 LOCK = ".lock"
-RUN_FILES = (MANIFEST, CONFIG, TRAJECTORY, OBSERVABLES, CHECKPOINT, CHECKPOINT_PREV, RUN_LOG)
+REJECTED = ".rejected"
+"""Appended to the name of a checkpoint that resume did not trust: set aside, never deleted."""
+RUN_FILES = (MANIFEST, CONFIG, TRAJECTORY, OBSERVABLES, CHECKPOINT, CHECKPOINT_PREV, RUN_LOG, CHECKPOINT + REJECTED, CHECKPOINT_PREV + REJECTED)
 """The files a run writes (``--overwrite`` removes these, and ``initial_state.*``, nothing else)."""
 
 
@@ -131,18 +137,71 @@ def remove_temporaries(run_dir: str | os.PathLike) -> None:
                 p.unlink()
 
 
+def linked_files(run_dir: str | os.PathLike) -> list[str]:
+    """The run's files (:data:`RUN_FILES`, the lock, ``initial_state.*``) that are not its own regular
+    files: symbolic links (``name -> target``: a folder that points outside itself) and FIFOs, devices
+    or folders in a file's place (``name (a FIFO)``), which would block a reader."""
+    run_dir = Path(run_dir)
+    names = [*RUN_FILES, LOCK, *(p.name for p in run_dir.glob("initial_state*"))] if run_dir.is_dir() else []
+    found = []
+    for name in dict.fromkeys(names):
+        try:
+            mode = os.lstat(run_dir / name).st_mode
+        except FileNotFoundError:
+            continue
+        if stat.S_ISLNK(mode):
+            found.append(f"{name} -> {os.readlink(run_dir / name)}")
+        elif not stat.S_ISREG(mode):
+            found.append(f"{name} ({'a FIFO' if stat.S_ISFIFO(mode) else 'a folder' if stat.S_ISDIR(mode) else 'not a regular file'})")
+    return found
+
+
+def refuse_linked_files(run_dir: str | os.PathLike) -> None:
+    """Refuse a run folder whose files are symbolic links or not regular files, before anything in it
+    is opened.
+
+    Raises
+    ------
+    RunFolderError
+        Naming each; nothing is touched, neither the links nor their targets.
+    """
+    links = linked_files(run_dir)
+    if links:
+        raise RunFolderError(
+            f"{run_dir} holds symbolic links or other non-files ({', '.join(links)}): a run folder's files must be its own "
+            "regular files, so nothing in it was touched; replace each with a copy of its file, or start the run again in a new folder"
+        )
+
+
 class RunLock:
-    """An exclusive lock on a run folder (``.lock``, flock), held while a process writes the run."""
+    """An exclusive lock on a run folder (``.lock``, flock), held while a process writes the run.
+
+    Taking it refuses a folder whose files are symbolic links (:func:`refuse_linked_files`), and the
+    lock file is opened without following a link, so that a run never writes outside its folder.
+    """
 
     def __init__(self, run_dir: str | os.PathLike) -> None:
-        self.path = Path(run_dir) / LOCK
+        self.run_dir = Path(run_dir)
+        self.path = self.run_dir / LOCK
         self._fd: int | None = None
 
     def acquire(self) -> bool:
-        """Take the lock; False if another process holds it."""
+        """Take the lock; False if another process holds it.
+
+        Raises
+        ------
+        RunFolderError
+            If the folder's files are symbolic links.
+        """
         import fcntl
 
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        refuse_linked_files(self.run_dir)
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:  # made a link since the check
+                refuse_linked_files(self.run_dir)
+            raise RunFolderError(f"cannot lock {self.run_dir} ({exc.strerror or exc}); check that the folder is writable") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -159,8 +218,8 @@ class RunLock:
             self._fd = None
 
     def held_elsewhere(self) -> bool:
-        """Whether another process holds the lock now (takes and releases it if free)."""
-        if not self.path.exists():
+        """Whether another process holds the lock now (takes and releases it if free; never through a link)."""
+        if not self.path.exists() or linked_files(self.run_dir):
             return False
         if self.acquire():
             self.release()

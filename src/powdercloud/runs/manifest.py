@@ -24,6 +24,7 @@ from typing import Any, Final, Literal
 from pydantic import Field, ValidationError, field_serializer
 
 from ..config import ResolvedRun, RunConfig, config_from_dict
+from ..inputs import InputError, read_input
 from ..method import Method
 from ..mobility import resolved_options
 from .errors import RunFolderError
@@ -350,9 +351,13 @@ def read_manifest(path: str | os.PathLike) -> Manifest:
     if path.is_dir():
         path = path / MANIFEST
     try:
-        data = json.loads(path.read_bytes())
+        data = json.loads(read_input(path, "manifest"))
     except FileNotFoundError:
         raise RunFolderError(f"{path.parent} is not a powdercloud run folder (no {MANIFEST})") from None
+    except InputError as exc:
+        raise RunFolderError(str(exc)) from None
+    except UnicodeDecodeError:
+        raise RunFolderError(f"{path} is not a manifest (not UTF-8 text); give a run folder that powdercloud wrote") from None
     except (OSError, ValueError) as exc:
-        raise RunFolderError(f"{path} is unreadable or malformed ({exc})") from None
+        raise RunFolderError(f"{path} is unreadable or malformed ({exc}); give a run folder that powdercloud wrote") from None
     return Manifest.from_dict(data, str(path))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import math
 import os
 from collections.abc import Iterable
@@ -12,7 +13,7 @@ from typing import Any
 from .errors import RunFolderError
 from .files import atomic_write
 
-__all__ = ["OBSERVABLE_COLUMNS", "ObservablesWriter", "read_observables", "truncate_observables"]
+__all__ = ["OBSERVABLE_COLUMNS", "ObservablesWriter", "read_observables", "truncate_observables", "table_digest", "head_bytes"]
 
 OBSERVABLE_COLUMNS = (
     "time_s",
@@ -52,24 +53,46 @@ def _fmt(x: float | int | None) -> str:
     return repr(x) if isinstance(x, float) else str(x)
 
 
+def table_digest(data: bytes) -> str:
+    """SHA-256 of a table's bytes (its header and whole rows), as a checkpoint records it."""
+    return hashlib.sha256(data).hexdigest()
+
+
+def head_bytes(path: str | os.PathLike, n_rows: int) -> bytes | None:
+    """The header and the first ``n_rows`` whole rows of a table as written, or None if it has fewer."""
+    lines = Path(path).read_bytes().split(b"\n")
+    if len(lines) - 2 < n_rows:  # the last piece is empty, or a torn row
+        return None
+    return b"\n".join(lines[: n_rows + 1]) + b"\n"
+
+
 class ObservablesWriter:
-    """Append rows to ``observables.csv`` (see :data:`OBSERVABLE_COLUMNS`), flushed per row."""
+    """Append rows to ``observables.csv`` (see :data:`OBSERVABLE_COLUMNS`), flushed per row, keeping
+    the SHA-256 of what the file holds (:meth:`digest`) for the checkpoints."""
 
     def __init__(self, path: str | os.PathLike, mode: str = "x") -> None:
         self.path = Path(path)
         new = mode == "x" or not self.path.exists()
+        self._hash = hashlib.sha256(b"" if new else self.path.read_bytes())
         self._fh = open(self.path, mode if mode == "x" else "a", newline="")
         if new:
-            self._fh.write(",".join(OBSERVABLE_COLUMNS) + "\n")
-            self._fh.flush()
+            self._append(",".join(OBSERVABLE_COLUMNS) + "\n")
+
+    def _append(self, text: str) -> None:
+        self._fh.write(text)
+        self._fh.flush()
+        self._hash.update(text.encode())
 
     def write(self, row: Iterable[Any]) -> None:
         """Append one row, the values in the order of :data:`OBSERVABLE_COLUMNS` (None: blank)."""
         cells = [_fmt(x) for x in row]
         if len(cells) != len(OBSERVABLE_COLUMNS):
             raise ValueError(f"an observables row has {len(OBSERVABLE_COLUMNS)} columns, got {len(cells)}")
-        self._fh.write(",".join(cells) + "\n")
-        self._fh.flush()
+        self._append(",".join(cells) + "\n")
+
+    def digest(self) -> str:
+        """SHA-256 of the file's bytes so far (:func:`table_digest`)."""
+        return self._hash.hexdigest()
 
     def sync(self) -> None:
         self._fh.flush()
@@ -80,18 +103,30 @@ class ObservablesWriter:
 
 
 def read_observables(path: str | os.PathLike) -> list[dict[str, float | int | None]]:
-    """Rows of ``observables.csv`` as dicts (blank cells are None)."""
+    """Rows of ``observables.csv`` as dicts (blank cells are None).
+
+    Raises
+    ------
+    ValueError
+        If its header is not :data:`OBSERVABLE_COLUMNS` or a cell is not a number, naming the file.
+    """
     rows = []
     with open(path, newline="") as fh:
-        for rec in csv.DictReader(fh):
+        reader = csv.DictReader(fh)
+        if reader.fieldnames is not None and tuple(reader.fieldnames) != OBSERVABLE_COLUMNS:
+            raise ValueError(f"{path} is not a run's table: its header is {','.join(reader.fieldnames)[:120]!r}")
+        for i, rec in enumerate(reader):
             row: dict[str, float | int | None] = {}
             for key, value in rec.items():
-                if value in ("", None):
-                    row[key] = None
-                elif key in _INTEGER_COLUMNS:
-                    row[key] = int(value)
-                else:
-                    row[key] = float(value)
+                try:
+                    if value in ("", None):
+                        row[key] = None
+                    elif key in _INTEGER_COLUMNS:
+                        row[key] = int(value)
+                    else:
+                        row[key] = float(value)
+                except (TypeError, ValueError):
+                    raise ValueError(f"{path} has a row that is not numbers (row {i}, {key} = {value!r})") from None
             rows.append(row)
     return rows
 

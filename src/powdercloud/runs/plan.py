@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -137,6 +137,7 @@ def plan(
     *,
     labels: Mapping[str, str] | None = None,
     initial_state: Configuration | None = None,
+    allow_code: Collection[str] = (),
 ) -> RunPlan:
     """Resolve a run and build its initial state, writing nothing.
 
@@ -157,6 +158,9 @@ def plan(
         An initial state built in Python (positions and radii in units of a_p, e.g. with
         :func:`powdercloud.setups.random_packing`) that replaces the spec's set-up: the run is that of
         an initial-state file, which the run folder keeps.
+    allow_code : collection of str
+        Modules (or packages) whose functions the configuration's ``[[forces]]`` may name besides the
+        built-in ones (:data:`powdercloud.external.BUILT_IN`); nothing else is imported.
 
     Raises
     ------
@@ -184,7 +188,7 @@ def plan(
         if owners is not None and name not in owners:
             what = "an initial-state file" if owners == ("file",) else " or ".join(owners)
             raise ConfigError(f"{labels.get(key, key)} applies to {what} only, not to set-up {name!r}; leave it out")
-    resolved = resolve(config, labels, initial_state=initial_state)
+    resolved = resolve(config, labels, initial_state=initial_state, allow_code=allow_code)
     if initial_state is None:
         check_memory(resolved.config.n)  # before the packing, which would take the memory first
     configuration = resolved.initial_state() if initial_state is None else initial_state

@@ -7,33 +7,20 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..simulation import Frame
-from .checkpoint import write_checkpoint
+from .checkpoint import Progress, RunCheckpoint, write_checkpoint
 from .files import CHECKPOINT, CHECKPOINT_PREV, OBSERVABLES, TRAJECTORY, FolderIdentity
 from .manifest import now
 from .observables import ObservablesWriter
 from .trajectory import GsdWriter, keeps_frame
 
-__all__ = ["Progress", "RunRecorder"]
+__all__ = ["RunRecorder"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass
-class Progress:
-    """What the recorder knows at its last frame (what a checkpoint holds)."""
-
-    frames: int = 0
-    wall_s: float = 0.0
-    front_x: float = math.nan  # a_p
-    front_time: float = math.nan  # units of mu a_p / k_n
-    steps: int = 0  # the integrator's counters at that frame
-    stages: int = 0
 
 
 class RunRecorder:
@@ -87,6 +74,8 @@ class RunRecorder:
         self._wall0 = time.monotonic() - self.progress.wall_s
         self._last_checkpoint = time.monotonic()
         self.checkpointed_frames = self.progress.frames if resume is not None else -1
+        self.checkpoint_sha256: str | None = None
+        """The digest of the newest checkpoint this recorder wrote (:func:`~.checkpoint.write_checkpoint`)."""
         self._snapshot: tuple[dict, Progress] | None = None
         self.gsd = GsdWriter(self.run_dir / TRAJECTORY, sim.config, sim.params, mode=mode)
         try:
@@ -144,19 +133,9 @@ class RunRecorder:
         self.folder.check()
         self.gsd.sync()
         self.table.sync()
-        payload = {
-            "run_id": self.run_id,
-            "frames": progress.frames,
-            "wall_s": progress.wall_s,
-            "front_x": progress.front_x,
-            "front_time": progress.front_time,
-            "progress_steps": progress.steps,
-            "progress_stages": progress.stages,
-            "radii": np.ascontiguousarray(self.sim.config.radii),
-            "written": now(),
-            **state,
-        }
-        write_checkpoint(self.run_dir / CHECKPOINT, payload, keep_previous=self.run_dir / CHECKPOINT_PREV)
+        radii = np.ascontiguousarray(self.sim.config.radii, dtype=np.float64)
+        record = RunCheckpoint(self.run_id, progress, radii, state, now(), self.table.digest())
+        self.checkpoint_sha256 = write_checkpoint(self.run_dir / CHECKPOINT, record.payload(), keep_previous=self.run_dir / CHECKPOINT_PREV)
         self.checkpointed_frames = progress.frames
         self._last_checkpoint = time.monotonic()
         log.debug("checkpoint at frame %d (t = %.6g s)", progress.frames, state["time"] * self.sim.params.time_unit)

@@ -280,6 +280,9 @@ class Status(Record):
         Simulated time of the last frame [s]; wall-clock time spent on the run [s].
     message : str or None
         Why it stopped (interrupted, failed).
+    checkpoint_sha256 : str or None
+        SHA-256 of the payload of the newest checkpoint when the status was written: the checkpoint
+        this manifest vouches for (None before the first, and in manifests written before it was kept).
     """
 
     state: State
@@ -293,6 +296,7 @@ class Status(Record):
     message: str | None = None
     resumed: str | None = None
     finished: str | None = None
+    checkpoint_sha256: str | None = None
 
     @classmethod
     def start(cls) -> Status:
@@ -306,9 +310,12 @@ class Status(Record):
         """Running again, in this process: one more session, no message."""
         return self._to(state="running", pid=os.getpid(), resumed=now(), sessions=self.sessions + 1, message=None)
 
-    def progress(self, frames: int, time_s: float | None, wall_s: float) -> Status:
-        """The same state, ``frames`` written to ``time_s`` in ``wall_s`` of wall time."""
-        return self._to(frames=int(frames), time_s=time_s, wall_s=round(float(wall_s), 3))
+    def progress(self, frames: int, time_s: float | None, wall_s: float, checkpoint_sha256: str | None = None) -> Status:
+        """The same state, ``frames`` written to ``time_s`` in ``wall_s`` of wall time, the newest
+        checkpoint's digest (kept if None)."""
+        return self._to(
+            frames=int(frames), time_s=time_s, wall_s=round(float(wall_s), 3), checkpoint_sha256=checkpoint_sha256 or self.checkpoint_sha256
+        )
 
     def finish(self) -> Status:
         """Finished now."""

@@ -15,7 +15,6 @@ import os
 from collections.abc import Iterable
 from functools import cached_property
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,10 +24,10 @@ from ..params import PhysicalParams
 from ..progress import format_duration
 from ..regime import regime
 from ..simulation import Trajectory
-from .checkpoint import latest_checkpoint
+from .checkpoint import RunCheckpoint, latest_checkpoint
 from .errors import RunFolderError
 from .files import MANIFEST, OBSERVABLES, TRAJECTORY, RunLock
-from .integrity import inspect_folder
+from .integrity import FolderCheck, check_folder
 from .manifest import Environment, Manifest, ResolvedRecord, SetupRecord, State, Status, read_manifest
 from .observables import read_observables
 from .trajectory import gsd_frame_count, read_run
@@ -143,10 +142,15 @@ class Run:
     def problems(self) -> list[str]:
         """Every disagreement between the manifest, trajectory, table and checkpoints, each with the
         command that mends it (:func:`~.integrity.inspect_folder`); empty for a sound folder."""
-        return inspect_folder(self.path, self.manifest)
+        return list(self.check().problems)
 
-    def checkpoint(self) -> tuple[dict[str, Any] | None, Path | None, list[str]]:
-        """The newest intact checkpoint, its file, and a line per damaged checkpoint file."""
+    def check(self) -> FolderCheck:
+        """The folder read once and checked against itself (:func:`~.integrity.check_folder`)."""
+        return check_folder(self.path, self.manifest)
+
+    def checkpoint(self) -> tuple[RunCheckpoint | None, Path | None, list[str]]:
+        """The newest intact checkpoint, its file, and a line per damaged checkpoint file (whether it
+        agrees with the folder: :attr:`problems`)."""
         return latest_checkpoint(self.path)
 
     # ------------------------------------------------------------------ what it wrote
@@ -221,7 +225,7 @@ class Run:
             + "".join(f"; extended from {e.from_t_end_ms:g} ms ({e.at[:10]})" for e in self.manifest.extended),
             f"frames     {rows} of {res.n_frames} written"
             + (f", the trajectory keeps {self.frames_written} (one in {every})" if every > 1 else "")
-            + (f"; checkpoint at frame {ckpt['frames']} (t = {ckpt['time'] * res.time_unit_s * 1e3:.4g} ms)" if ckpt else "; no checkpoint"),
+            + (f"; checkpoint at frame {ckpt.progress.frames} (t = {ckpt.time * res.time_unit_s * 1e3:.4g} ms)" if ckpt else "; no checkpoint"),
             f"wall time  {format_duration(float(wall)) if wall is not None else '-'}",
         ]
         if rows and "n_far" in table:

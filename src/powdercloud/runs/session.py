@@ -9,7 +9,9 @@
 :func:`start` plans the run (:mod:`.plan`) unless given a plan, locks and prepares the folder,
 writes the manifest, the resolved configuration and (for a file set-up) a copy of the initial
 state, and supervises the run to its end (:mod:`.supervise`).  :func:`resume` continues an
-interrupted run from its newest intact checkpoint.  Both return a :class:`~.run.Run`; the command
+interrupted run from its newest trusted checkpoint, one pass per phase: it locks the folder, reads
+the manifest, extends it if asked, reads and checks the folder once (:func:`~.integrity.check_folder`),
+finds where to continue from that reading (:func:`~.continuation.resume_point`) and supervises.  Both return a :class:`~.run.Run`; the command
 line calls exactly these, so a run started or resumed from Python leaves the same folder.
 
 The manifest's status goes ``running`` -> ``finished``, or ``interrupted`` (a signal, Ctrl-C, a full
@@ -26,28 +28,25 @@ import logging
 import math
 import os
 import shutil
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..config import ConfigError, ResolvedRun, dump_config, resolve
+from ..config import ConfigError, dump_config, resolve
 from ..simulation import Simulation
 from ..state import Configuration
-from .checkpoint import latest_checkpoint
+from .continuation import resume_point
 from .errors import RunFolderError
-from .files import CONFIG, MANIFEST, OBSERVABLES, RUN_FILES, TRAJECTORY, RunLock, atomic_write, remove_temporaries
-from .integrity import claims_more_than_its_files, inspect_folder
-from .manifest import Batch, Manifest, ResolvedRecord, environment, fingerprint, now, read_manifest, write_manifest
-from .observables import OBSERVABLE_COLUMNS, truncate_observables
+from .files import CONFIG, MANIFEST, RUN_FILES, RunLock, atomic_write, remove_temporaries
+from .integrity import check_folder, repeat_command
+from .manifest import Batch, Manifest, ResolvedRecord, now, read_manifest, write_manifest
+from .observables import OBSERVABLE_COLUMNS
 from .plan import RunPlan, default_run_dir, plan
-from .recorder import Progress
 from .run import Run, open_run
 from .supervise import StatusBook, supervise, threads_of
-from .trajectory import kept_frames, truncate_gsd
+from .trajectory import kept_frames
 
-__all__ = ["start", "resume", "open_new", "lock_folder", "resume_point", "ResumePoint", "DEFAULT_CHECKPOINT_EVERY"]
+__all__ = ["start", "resume", "open_new", "lock_folder", "DEFAULT_CHECKPOINT_EVERY"]
 
 log = logging.getLogger("powdercloud")
 
@@ -75,6 +74,7 @@ def start(
     console: Any = None,
     command: str | None = None,
     labels: Mapping[str, str] | None = None,
+    allow_code: Collection[str] = (),
 ) -> Run:
     """Start a run in ``out_dir`` and run it to its end.
 
@@ -101,6 +101,9 @@ def start(
         Where the bar goes (default standard error).
     command : str, optional
         The command line that started the run, for the manifest.
+    allow_code : collection of str
+        Modules whose functions the spec's forces may name besides the built-in ones, as for
+        :func:`~.plan.plan` (ignored for a RunPlan).
 
     Returns
     -------
@@ -117,7 +120,7 @@ def start(
         If the physics became unstable (status ``failed``; the frames before are kept).
     """
     _check_interval(checkpoint_every)
-    the_plan = spec if isinstance(spec, RunPlan) else plan(spec, overrides, labels=labels, initial_state=initial_state)
+    the_plan = spec if isinstance(spec, RunPlan) else plan(spec, overrides, labels=labels, initial_state=initial_state, allow_code=allow_code)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(the_plan.config)
     the_plan.check_disk(run_dir)
     with threads_of(the_plan.repeats.environment if the_plan.repeats is not None else None):
@@ -255,6 +258,7 @@ def resume(
     checkpoint_every: float = DEFAULT_CHECKPOINT_EVERY,
     progress: bool = False,
     console: Any = None,
+    allow_code: Collection[str] = (),
 ) -> Run:
     """Continue an interrupted run from its newest intact checkpoint to its end, bit for bit; with
     ``t_end_ms``, extend a run (finished or not) to that later end [ms].
@@ -265,6 +269,9 @@ def resume(
     run continues from the checkpoint written at its old end on the same frame grid, so it is the
     run it would have been had it been started with the later end, frame for frame; its manifest and
     config.toml then say the new end.
+
+    The forces of a run that names code outside powdercloud need the permission it was started with
+    (``allow_code``), and their modules' source must be the one recorded at its start.
 
     Raises
     ------
@@ -279,34 +286,38 @@ def resume(
     _check_interval(checkpoint_every)
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
-        raise RunFolderError(f"--resume {run_dir}: no such folder; give the folder of an interrupted run")
-    manifest = read_manifest(run_dir)
-    if t_end_ms is not None and manifest.status.state != "failed":
-        lock = lock_folder(run_dir)
-        try:
-            manifest = _extend(run_dir, read_manifest(run_dir), float(t_end_ms))
-        finally:
-            lock.release()
-    if manifest.status.state == "finished":
-        problems = inspect_folder(run_dir, manifest)
-        if not problems:
-            log.info("%s: the run is already finished; nothing to do", run_dir)
-            return open_run(run_dir)
-        if not claims_more_than_its_files(problems):
-            raise RunFolderError(f"{run_dir}: {problems[0]}")
-        log.warning("%s: the status says finished, but its files end earlier; continuing it from its newest checkpoint", run_dir)
-    if manifest.status.state == "failed":
-        raise RunFolderError(
-            f"the run in {run_dir} failed ({manifest.status.message or 'see run.log'}); continuing it would fail the same "
-            "way; start it again with other settings (e.g. a smaller --dt) in a new folder"
-        )
-    lock = lock_folder(run_dir)
+        what = "a file; give the folder that holds it" if run_dir.exists() else "no such folder; give the folder of an interrupted run"
+        raise RunFolderError(f"--resume {run_dir}: {what}")
+    lock = lock_folder(run_dir)  # one lock, taken before anything is read, held to the end
     try:
+        manifest = read_manifest(run_dir)
+        if manifest.status.state == "failed":
+            raise RunFolderError(
+                f"the run in {run_dir} failed ({manifest.status.message or 'see run.log'}); continuing it would fail the same "
+                "way; start it again with other settings (e.g. a smaller --dt) in a new folder"
+            )
+        if t_end_ms is not None:
+            manifest = _extend(run_dir, manifest, t_end_ms, allow_code)
+        remove_temporaries(run_dir)
+        folder = check_folder(run_dir, manifest)  # one reading of the files, for the decision and the restart
+        if manifest.status.state == "finished":
+            if not folder.problems:
+                log.info("%s: the run is already finished; nothing to do", run_dir)
+                return open_run(run_dir)
+            if not folder.claims_more_than_its_files:
+                raise RunFolderError(f"{run_dir}: {folder.problems[0]}")
+            log.warning("%s: the status says finished, but its files end earlier; continuing it from its newest checkpoint", run_dir)
         with threads_of(manifest.environment):
-            resolved, point = resume_point(run_dir, manifest)
-            sim = Simulation(point.configuration, resolved.params, resolved.method, resolved.forces)
-            if point.state is not None:
-                sim.restore(point.state)
+            resolved, point = resume_point(run_dir, manifest, folder, allow_code)
+            try:
+                sim = Simulation(point.configuration, resolved.params, resolved.method, resolved.forces)
+                if point.state is not None:
+                    sim.restore(point.state)
+            except (ValueError, KeyError, TypeError) as exc:  # a manifest or a checkpoint edited into values the engine refuses
+                raise RunFolderError(
+                    f"{run_dir}: its manifest and checkpoint give settings the engine refuses ({exc}); repeat the run "
+                    f"from its record, or start it again in a new folder: {repeat_command(run_dir)}"
+                ) from None
             book = StatusBook(run_dir, manifest)
             book.write(manifest.status.resume())
             supervise(run_dir, sim, resolved, book, point.progress, checkpoint_every, progress, console)
@@ -315,9 +326,13 @@ def resume(
     return open_run(run_dir)
 
 
-def _extend(run_dir: Path, manifest: Manifest, t_end_ms: float) -> Manifest:
+def _extend(run_dir: Path, manifest: Manifest, t_end_ms: Any, allow_code: Collection[str]) -> Manifest:
     """The run in ``run_dir`` (locked by the caller) given the later end ``t_end_ms`` [ms]: its
     manifest and config.toml rewritten (unchanged if the end is its own)."""
+    try:
+        t_end_ms = float(t_end_ms)
+    except (TypeError, ValueError):
+        raise RunFolderError(f"{run_dir}: t_end_ms = {t_end_ms!r} is not a time in ms; give a number, e.g. t_end_ms=2.0") from None
     end = manifest.config.t_end_ms
     if t_end_ms == end:
         return manifest
@@ -334,7 +349,7 @@ def _extend(run_dir: Path, manifest: Manifest, t_end_ms: float) -> Manifest:
         )
     config = manifest.config.model_copy(update={"run": manifest.config.run.model_copy(update={"t_end_ms": t_end_ms})})
     try:
-        resolved = resolve(manifest.model_copy(update={"config": config}).config_in(run_dir, recorded_options=True))
+        resolved = resolve(manifest.model_copy(update={"config": config}).config_in(run_dir, recorded_options=True), allow_code=allow_code)
     except ConfigError as exc:
         raise RunFolderError(f"{run_dir}: cannot extend the run to t = {t_end_ms:g} ms: {exc}") from None
     extended = manifest.extended_to(config, ResolvedRecord.of(resolved))
@@ -342,86 +357,3 @@ def _extend(run_dir: Path, manifest: Manifest, t_end_ms: float) -> Manifest:
     _write_config(run_dir, config)
     log.info("%s: extended from t = %g ms to %g ms", run_dir, end, t_end_ms)
     return extended
-
-
-@dataclasses.dataclass(frozen=True)
-class ResumePoint:
-    """Where an interrupted run continues from.
-
-    Attributes
-    ----------
-    configuration : Configuration
-        The particles (positions at the checkpoint, or the initial state).
-    state : dict or None
-        The checkpoint's state (the simulation's :meth:`~powdercloud.simulation.Simulation.state` at
-        its frame, and the recorder's progress); None: the run starts again from t = 0.
-    progress : Progress or None
-        Where the recorder stands (None from t = 0).
-    """
-
-    configuration: Configuration
-    state: dict[str, Any] | None
-    progress: Progress | None
-
-
-def resume_point(run_dir: Path, manifest: Manifest) -> tuple[ResolvedRun, ResumePoint]:
-    """The resolved run of an interrupted run folder (locked by the caller) and where it continues:
-    its newest intact checkpoint, its files truncated to it, or t = 0 if there is none (the files
-    removed).  Warns when the code differs from the run's start.
-
-    Raises
-    ------
-    RunFolderError, CheckpointError
-        As for :func:`resume`.
-    """
-    changed = environment().changes_from(manifest.environment)
-    if changed:
-        log.warning("the code differs from the run's start (%s); the continuation may not be bit-identical", "; ".join(changed))
-    remove_temporaries(run_dir)
-    resolved = resolve(manifest.config_in(run_dir, recorded_options=True))
-    if ResolvedRecord.of(resolved).forces != manifest.resolved.forces:
-        log.warning("the code of the run's external forces differs from the run's start; the continuation may not be bit-identical")
-    state, path, problems = latest_checkpoint(run_dir)
-    for p in problems:
-        log.warning("%s; it is not used", p)
-    if state is not None and state.get("run_id") != manifest.run_id:
-        raise RunFolderError(f"checkpoint {path} belongs to another run; it is not used; start again with --overwrite")
-    if state is None and problems:
-        raise RunFolderError(
-            f"{problems[-1]} and no intact checkpoint is left, so the run cannot be continued; "
-            f"start it again with: powdercloud run {run_dir / 'manifest.json'} --out {run_dir} --overwrite"
-        )
-    if state is None:
-        log.info("no checkpoint yet in %s: starting the run again from t = 0", run_dir)
-        configuration = resolved.initial_state()
-        if configuration.n != manifest.setup.n or fingerprint(configuration.positions, configuration.radii) != manifest.setup.initial_state_sha256:
-            raise RunFolderError(f"the initial state of {run_dir} cannot be rebuilt (the set-up code changed); start it again in a new folder")
-        for name in (TRAJECTORY, OBSERVABLES):
-            with contextlib.suppress(FileNotFoundError):
-                (run_dir / name).unlink()
-        return resolved, ResumePoint(configuration, None, None)
-    if problems and path is not None:
-        log.warning("continuing from the previous checkpoint %s", path.name)
-    configuration = Configuration(
-        np.array(state["positions"], dtype=np.float64),
-        np.array(state["radii"], dtype=np.float64),
-        manifest.setup.plane,
-        manifest.setup.name,
-        dict(manifest.setup.info),
-    )
-    lost = [p for p in inspect_folder(run_dir, manifest) if "repeat the run" in p]
-    if lost:
-        raise RunFolderError(f"{run_dir}: {lost[0]}")
-    frames = int(state["frames"])
-    truncate_gsd(run_dir / TRAJECTORY, kept_frames(frames, resolved.trajectory_every, resolved.n_frames))
-    truncate_observables(run_dir / OBSERVABLES, frames)
-    at = Progress(
-        frames,
-        float(state["wall_s"]),
-        float(state["front_x"]),
-        float(state["front_time"]),
-        int(state.get("progress_steps", 0)),
-        int(state.get("progress_stages", 0)),
-    )
-    log.info("continuing %s from frame %d, t = %.4g ms", run_dir, frames, float(state["time"]) * resolved.params.time_unit * 1e3)
-    return resolved, ResumePoint(configuration, state, at)

@@ -28,10 +28,11 @@ from ..front import front_position
 from ..integrators import SimulationError
 from ..progress import RunProgress
 from ..simulation import Simulation
+from .checkpoint import Progress
 from .errors import RunError, RunFailed, RunInterrupted
 from .files import RUN_LOG, FolderIdentity
 from .manifest import Environment, Manifest, Status, write_manifest
-from .recorder import Progress, RunRecorder
+from .recorder import RunRecorder
 
 __all__ = ["StatusBook", "Recording", "StopRequested", "ending", "supervise", "threads_of", "stop_on_signals", "run_log"]
 
@@ -68,7 +69,7 @@ class StatusBook:
         """The status with the recorder's frames, simulated time [s] and wall time."""
         last = recorder.progress.front_time  # time of the last frame written
         time_s = last * time_unit if math.isfinite(last) else None
-        return self.status.progress(recorder.progress.frames, time_s, recorder.wall_s)
+        return self.status.progress(recorder.progress.frames, time_s, recorder.wall_s, recorder.checkpoint_sha256)
 
 
 class StopRequested(Exception):

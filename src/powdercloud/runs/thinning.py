@@ -18,6 +18,7 @@ import tomllib
 
 from .errors import RunFolderError
 from .files import CONFIG, TRAJECTORY, RunLock, atomic_write
+from .integrity import check_folder
 from .manifest import read_manifest, write_manifest
 from .run import Run, open_run
 from .trajectory import GSD_LOG, keeps_frame, select_gsd_frames
@@ -90,6 +91,9 @@ def thin(run_dir: str | os.PathLike, every: int) -> Run:
     if not lock.acquire():
         raise RunFolderError(f"{run_dir} is in use by another powdercloud process; stop it (Ctrl-C) before thinning")
     try:
+        untrusted = check_folder(run_dir, manifest).untrusted
+        if untrusted:
+            raise RunFolderError(f"{run_dir} is not thinned, since its files disagree: {untrusted[0]}")
         last = manifest.resolved.n_frames - 1  # the manifest counts frames, t = 0 included
         indices = frame_indices(path, manifest.resolved.dimensionless.frame_interval)
         keep = [j for j, i in enumerate(indices) if keeps_frame(i, every, last)]

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..inputs import STATE_LIMIT, InputError, read_input
 from ..neighbors import pairs_within
 from ..state import Configuration, get_plane
 
@@ -71,7 +72,9 @@ def from_file(path: str | Path, plane: str = "xy", *, a_p: float | None = None, 
     path = Path(path)
     dim = get_plane(plane).dim
     try:
-        text = path.read_text(encoding="utf-8")
+        text = read_input(path, "initial state", STATE_LIMIT).decode("utf-8")
+    except InputError as exc:
+        raise ValueError(str(exc)) from None
     except OSError as exc:
         raise ValueError(f"cannot read initial state {path}: {exc.strerror or exc}") from None
     except UnicodeDecodeError:
