@@ -44,6 +44,7 @@ LAYER = {
     "campaign": 3.5,
     "validation": 3.5,
     "cli": 4,
+    "cli_values": 4,
     "__main__": 5,
 }
 

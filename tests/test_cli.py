@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from helpers import chunks, disk_full_at_frame, invoke
 
+from powdercloud import runs
 from powdercloud.integrators import INTEGRATORS, ExplicitEuler
 from powdercloud.params import PhysicalParams
 from powdercloud.runs import checkpoint as rc
@@ -486,3 +487,19 @@ def test_movie_writes_an_animation(circle_run, tmp_path):
 def test_analyze_and_movie_refuse_a_folder_that_is_not_a_run(tmp_path, command):
     result = invoke(command, tmp_path)
     assert result.exit_code == 2 and result.stderr.startswith("error: ") and "not a run folder" in result.stderr
+
+
+def test_analyze_writes_beside_its_folder_and_leaves_no_figure_of_before(tmp_path):
+    run_dir = tmp_path / "run"
+    runs.start("circle", run_dir, overrides={"setup.n": 30, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01})
+    first = ok("analyze", run_dir, "--quiet")
+    assert str(run_dir / "analysis" / "analysis.json") in first.stdout
+    drawn = sorted(p.name for p in (run_dir / "analysis").iterdir())
+    assert any(name.endswith(".png") for name in drawn)
+    ok("analyze", run_dir, "--no-figures", "--quiet")  # again, without figures: those of before are gone
+    assert sorted(p.name for p in (run_dir / "analysis").iterdir()) == ["analysis.json", "sweep.csv"]
+    (tmp_path / "mine.txt").write_text("not an analysis folder")
+    result = invoke("analyze", run_dir, "--out", tmp_path / "mine.txt")
+    assert result.exit_code == 2 and "is a file; give a folder" in result.output
+    result = invoke("analyze", run_dir, run_dir)
+    assert result.exit_code == 2 and "give --out FOLDER" in result.output

@@ -310,3 +310,18 @@ def test_the_ensemble_manifest_is_one_record_read_and_written_in_one_place(tmp_p
     path.write_text(json.dumps({**again.to_dict(), "members": [{"case": "c"}]}))
     with pytest.raises(RunError, match="damaged ensemble manifest"):
         read_ensemble(tmp_path)
+
+
+def test_a_member_that_failed_before_its_folder_was_written_counts_as_failed(tmp_path):
+    """A member whose start was refused (its force not allowed, say) has no run folder: the status
+    says it failed, with the message, not that it is pending."""
+    from powdercloud.ensemble import prepare_folder
+    from powdercloud.ensemble.folder import record_errors
+
+    spec = EnsembleSpec.from_dict({"ensemble": {"name": "refused", "replicas": 2}, "base": {"setup": {"n": 30}}})
+    prepare_folder(spec, tmp_path, 1)
+    first = spec.members()[0].key
+    record_errors(tmp_path, {first: "ConfigError: forces[0]: not allowed"})
+    status = ensemble_status(tmp_path)
+    assert status.count("failed") == 1 and status.count("pending") == 1
+    assert f"failed: {first}: ConfigError: forces[0]: not allowed" in status.table()

@@ -299,3 +299,20 @@ def test_a_configuration_built_in_python_runs_resumes_and_is_analysed(tmp_path, 
     assert with_forces.config.forces and with_forces.configuration is ellipse and with_forces.config.setup.units == "a_p"
     with pytest.raises(ConfigError, match="overlap"):
         runs.plan(Configuration(np.zeros((2, 2)), np.ones(2), "xy"))
+
+
+def test_a_python_built_state_keeps_its_name_and_a_plan_prints_short(tmp_path):
+    from powdercloud import setups
+    from powdercloud.state import Configuration
+
+    rng = np.random.default_rng(0)
+    radii = setups.random_radii(40, 0.05, rng)
+    positions = setups.random_packing(
+        lambda p: (p[:, 0] / 15) ** 2 + (p[:, 1] / 8) ** 2 < 1, np.array([-15.0, -8.0]), np.array([15.0, 8.0]), radii, rng
+    )
+    ellipse = Configuration(positions, radii, "xy", "ellipse")
+    plan = runs.plan(ellipse, {"run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01})
+    assert repr(plan).startswith("RunPlan(ellipse, N = 40, plane xy") and len(repr(plan)) < 200
+    run = runs.start(plan, tmp_path / "e")
+    assert run.manifest.setup.name == "file" and run.manifest.setup.label == "ellipse"
+    assert "set-up     file (ellipse)" in run.describe() and run.trajectory().config.name == "ellipse"

@@ -83,7 +83,8 @@ def test_analyze_on_an_ensemble_folder_tables_and_draws_each_sweep_point(tmp_pat
         rows = list(csv.DictReader(fh))
     assert [float(r["physics.theta_deg"]) for r in rows] == [30.0, 60.0]
     assert [r["n_replicas"] for r in rows] == ["2", "2"]
-    assert all(float(r["v_f_peak_low"]) <= float(r["v_f_peak"]) <= float(r["v_f_peak_high"]) for r in rows)
+    assert all(r["v_f_peak_low"] == r["v_f_peak_high"] == "" and float(r["v_f_peak_sd"]) >= 0 for r in rows)  # no interval from 2
+    assert "±" in res.output and "no interval" in res.output
     assert (tmp_path / "an" / "sweep.png").stat().st_size > 0
     # steeper slope, faster front: the two points are not one pooled case
     assert float(rows[1]["front_travel"]) > float(rows[0]["front_travel"])
@@ -132,6 +133,33 @@ def test_rows_have_bootstrap_intervals_over_replicas_and_load_as_a_table(monkeyp
     assert list(arr["physics.theta_deg"]) == [30.0, 60.0] and list(arr["setup"]) == ["circle", "circle"]
     text = format_table(rows, ["physics.theta_deg"])
     assert "2 [1, 3]" in text and text.count("\n") == 2
+
+
+def test_no_interval_from_fewer_than_three_replicas():
+    """Two replicas give their spread, not a '95 % interval' that would only be their two values."""
+    runs_two = [synthetic([v, v], [0.0, v]) for v in (1.0, 2.0)]
+    (row,) = sweep_rows([group_analysis(runs_two, "paper", {})], [runs_two], [])
+    assert row["v_f_peak"] == 1.5 and np.isnan(row["v_f_peak_low"]) and np.isnan(row["v_f_peak_high"])
+    assert row["v_f_peak_sd"] == pytest.approx(np.std([1.0, 2.0], ddof=1))
+    text = format_table([row], [])
+    assert "1.5 ± 0.71" in text and "fewer than 3 replicas: mean ± sd" in text
+
+
+def test_a_sweep_figure_does_not_blow_noise_up_into_a_trend():
+    from powdercloud.figures.sweep import MIN_SPAN, fig_sweep
+
+    rows = []
+    for theta, v in ((30.0, 5.000), (45.0, 5.003), (60.0, 4.998)):  # 0.1 % noise
+        rows.append({"setup": "circle", "a_p_mm": 5.0, "kernel": "paper", "n_replicas": 2, "physics.theta_deg": theta, "v_f_peak": v})
+        rows[-1].update(v_f_peak_sd=0.002, v_f_peak_low=np.nan, v_f_peak_high=np.nan)
+    from powdercloud.analysis.sweep import OBSERVABLES
+
+    for row in rows:
+        for name in OBSERVABLES:
+            row.setdefault(name, np.nan)
+    fig = fig_sweep(rows, ["physics.theta_deg"])
+    lo, hi = fig.axes[0].get_ylim()
+    assert hi - lo >= MIN_SPAN * 5.003 * 0.999
 
 
 def test_rows_load_as_a_dataframe_where_pandas_is_installed():

@@ -158,6 +158,10 @@ def test_the_command_refuses_what_it_cannot_do(tmp_path):
     assert r.exit_code == 2 and "ask for one of them" in r.output
     r = invoke("validate", "--out", tmp_path)
     assert r.exit_code == 2 and "no kept long results" in r.output and "--recompute" in r.output
+    r = invoke("validate", "--write", "--fast")  # the committed page keeps every row
+    assert r.exit_code == 2 and "leave out --fast" in r.output
+    r = invoke("validate", "--write", "--out", tmp_path)
+    assert r.exit_code == 2 and "leave out --out" in r.output
 
 
 def test_the_continuum_laws():

@@ -27,25 +27,25 @@ import logging
 import math
 import shlex
 import sys
+import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, Optional, get_args, get_origin
 
 import typer
 
 from . import __version__, config, facts, runs
+from .cli_values import EXIT_USAGE, CliError, command_line, key_values, labels, readings, set_values
 from .config import ConfigError
-from .config.files import tomllib
 from .integrators import SimulationError
 from .progress import format_duration
 
 if TYPE_CHECKING:  # the analysis is imported when a command needs it
-    from .analysis.readings import Readings
+    pass
 
 __all__ = ["app", "main"]
 
 log = logging.getLogger("powdercloud")
 
-EXIT_USAGE = 2
 EXIT_FAILED = 1
 EXIT_INTERRUPTED = 130
 
@@ -109,14 +109,6 @@ def _version(value: bool) -> None:
 @app.callback()
 def _root(version: Annotated[bool, typer.Option("--version", help="Show the version and exit.", callback=_version, is_eager=True)] = False) -> None:
     pass
-
-
-class CliError(Exception):
-    """An error for the user: a one-line message (what; how to fix) and an exit status."""
-
-    def __init__(self, message: str, code: int = EXIT_USAGE) -> None:
-        super().__init__(message)
-        self.code = code
 
 
 # ----------------------------------------------------------------------------- logging and errors
@@ -334,10 +326,10 @@ def run(
         for dotted, parameter in _CONFIG_OPTIONS.items():
             value = fields[parameter.name]
             if isinstance(value, list):
-                value = _key_values(value, config.option_name(dotted))
+                value = key_values(value, config.option_name(dotted))
             if value is not None and value is not False:
                 given[dotted] = value
-        by_set = _set_values(set_ or [])
+        by_set = set_values(set_ or [])
         for dotted, value in by_set.items():
             if dotted in given:
                 raise CliError(f"--set {dotted}: also given as {config.option_name(dotted)}; give it once")
@@ -363,61 +355,8 @@ run.__annotations__ = {p.name: p.annotation for p in run.__signature__.parameter
 app.command(epilog=_EXIT_HELP)(run)
 
 
-def _set_values(words: list[str]) -> dict[str, Any]:
-    """``--set TABLE.FIELD=VALUE`` words as overrides, each value read as a TOML value (a bare word
-    that is not one is a string)."""
-    out: dict[str, Any] = {}
-    for word in words:
-        dotted, sep, text = word.partition("=")
-        dotted, text = dotted.strip(), text.strip()
-        if not sep or not dotted or not text:
-            raise CliError(f"--set {word!r}: give TABLE.FIELD=VALUE, e.g. --set physics.rho_p=2000")
-        if dotted not in dict(config.fields()):
-            raise CliError(f"--set {dotted}: not a config field; the fields are {', '.join(k for k, _ in config.fields())}")
-        try:
-            out[dotted] = tomllib.loads(f"value = {text}")["value"]
-        except tomllib.TOMLDecodeError:
-            out[dotted] = text
-    return out
-
-
-def _key_values(pairs: list[str], option: str) -> dict[str, float | int | str] | None:
-    """``KEY=VALUE`` words as a dict; values that read as numbers become numbers."""
-    if not pairs:
-        return None
-    out: dict[str, float | int | str] = {}
-    for word in pairs:
-        key, sep, value = word.partition("=")
-        if not sep or not key.strip() or not value.strip():
-            raise CliError(f"{option} {word!r}: give KEY=VALUE, e.g. {option} name=value")
-        value = value.strip()
-        try:
-            number = float(value)
-        except ValueError:
-            out[key.strip()] = value
-            continue
-        out[key.strip()] = int(number) if number.is_integer() and "." not in value and "e" not in value.lower() else number
-    return out
-
-
-def _readings(pairs: list[str] | None) -> Readings:
-    """``NAME=VALUE`` words as :class:`~powdercloud.analysis.readings.Readings`."""
-    from .analysis.readings import Readings
-
-    try:
-        return Readings.from_mapping(_key_values(pairs, "--reading") or {})
-    except ValueError as exc:
-        raise CliError(f"--reading: {exc}") from None
-
-
-def _labels(given: dict[str, Any], by_set: dict[str, Any]) -> dict[str, str]:
-    """The option each given config field came from, for messages."""
-    labels = {"setup.name": "set-up", **{k: config.option_name(k) or k for k in given}, "run.force": "--force"}
-    return labels | {k: f"--set {k}" for k in by_set}
-
-
 def _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, console, by_set, allow_code) -> None:
-    the_plan = runs.plan(target, given, labels=_labels(given, by_set), allow_code=allow_code)
+    the_plan = runs.plan(target, given, labels=labels(given, by_set), allow_code=allow_code)
     run_dir = Path(out) if out is not None else runs.default_run_dir(the_plan.config)
     the_plan.check_disk(run_dir)
     for line in the_plan.settings_text(run_dir).splitlines():
@@ -432,7 +371,7 @@ def _start(target, given, out, overwrite, checkpoint_every, dry_run, quiet, cons
         checkpoint_every=checkpoint_every,
         progress=not quiet,
         console=console,
-        command=_command(target, given, run_dir, checkpoint_every) + "".join(f" --allow-code {m}" for m in allow_code),
+        command=command_line(target, given, run_dir, checkpoint_every) + "".join(f" --allow-code {m}" for m in allow_code),
     )
     _finished(run)
 
@@ -452,24 +391,6 @@ def _finished(run: runs.Run) -> None:
         f"finished {run.path}: {status.frames} frames to t = {run.config.run.t_end_ms:g} ms in "
         f"{format_duration(status.wall_s if status.wall_s is not None else math.nan)}; summary: powdercloud info {run.path}"
     )
-
-
-def _command(target: str | None, given: dict[str, Any], run_dir: Path, checkpoint_every: float) -> str:
-    """The ``powdercloud run`` command line equivalent to this invocation."""
-    words = ["powdercloud", "run", *([str(target)] if target is not None else [])]
-    for key, value in given.items():
-        flag = config.option_name(key)
-        if value is True:
-            words.append(flag)
-        elif isinstance(value, dict):
-            for k, v in value.items():
-                words += [flag, f"{k}={v}"]
-        else:
-            words += [flag, str(value)]
-    words += ["--out", str(run_dir)]
-    if checkpoint_every != runs.DEFAULT_CHECKPOINT_EVERY:
-        words += ["--checkpoint-every", f"{checkpoint_every:g}"]
-    return shlex.join(words)
 
 
 # ----------------------------------------------------------------------------- info
@@ -517,7 +438,12 @@ def analyze(
     ],
     out: Annotated[
         Optional[Path],
-        _opt("--out", "-o", help="Output folder for analysis.json and the figures. Default DIR/analysis for one run, else ./analysis."),
+        _opt(
+            "--out",
+            "-o",
+            help="Output folder for analysis.json and the figures (what an analysis wrote there before is removed). "
+            "Default DIR/analysis for one DIR; give it for several.",
+        ),
     ] = None,
     no_figures: Annotated[bool, _opt("--no-figures", help="Write analysis.json only.")] = False,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,
@@ -535,7 +461,11 @@ def analyze(
 
     with _session(quiet, debug):
         folders = runs.find_run_folders(run_dirs)
-        target = out or (folders[0] / "analysis" if len(folders) == 1 else Path("analysis"))
+        if out is None and len(run_dirs) > 1:
+            raise CliError(f"{len(run_dirs)} folders have no one place for their analysis; give --out FOLDER")
+        target = out or run_dirs[0] / "analysis"
+        if target.exists() and not target.is_dir():
+            raise CliError(f"--out {target} is a file; give a folder for analysis.json and the figures")
         log.info("analysing %d run(s) into %s", len(folders), target)
         result = report_runs(folders, target, figures=not no_figures, progress=not quiet)
         if len(result.groups) > 1:
@@ -714,7 +644,7 @@ def reproduce(
             threads_per_run=threads_per_run,
             progress=not quiet,
             console=console,
-            readings=_readings(reading),
+            readings=readings(reading),
         )
         if result.report is None:
             raise CliError(f"no run summaries in {summaries} yet; run without --report-only first")
@@ -730,8 +660,17 @@ def reproduce(
 @app.command(epilog="Exit status: 0 every row passed or is a known limit; 1 a row failed; 2 a usage error (no kept long results).")
 def validate(
     out: Annotated[
-        Path, _opt("--out", "-o", help="Docs folder: validation.md, and validation/ (figures, the kept long results). Default docs.")
-    ] = Path("docs"),
+        Optional[Path],
+        _opt(
+            "--out",
+            "-o",
+            help="Folder for validation.md and validation/ (figures, the kept long results). Default a new temporary folder; "
+            "the committed page is written only with --write.",
+        ),
+    ] = None,
+    write: Annotated[
+        bool, _opt("--write", help="Write the committed page, docs/validation.md and docs/validation/ (every row: not with --fast).")
+    ] = False,
     fast: Annotated[bool, _opt("--fast", help="Only the checks that take seconds (as CI runs them): the long cloud ensembles are left out.")] = False,
     recompute: Annotated[bool, _opt("--recompute", help="Measure the long rows again (clouds to N = 10^5, FMM, minutes), not redraw them.")] = False,
     quiet: Annotated[bool, _opt("--quiet", "-q", help="Only warnings and errors.")] = False,
@@ -741,7 +680,17 @@ def validate(
     from .validation.page import validate as check
 
     with _session(quiet, debug):
-        words = ["--fast"] * fast + ["--recompute"] * recompute + ["--out", str(out)] * (out != Path("docs"))
+        if write and (fast or out is not None):
+            raise CliError(
+                "--write writes the committed page, docs/validation.md, which keeps every row: "
+                + ("leave out --fast" if fast else "leave out --out (or give --out alone for another folder)")
+            )
+        if write:
+            out = Path("docs")
+        elif out is None:
+            out = Path(tempfile.mkdtemp(prefix="powdercloud-validate-"))
+        words = ["--fast"] * fast + ["--recompute"] * recompute + (["--write"] if write else ["--out", str(out)])
         result = check(out, fast=fast, recompute=recompute, command=shlex.join(["powdercloud", "validate", *words]), progress=log.info)
         typer.echo(result.summary())
+        typer.echo(f"wrote {out / 'validation.md'}")
         raise typer.Exit(EXIT_FAILED if result.count("fail") else 0)

@@ -67,6 +67,16 @@ class PhysicalParams:
             raise ValueError(f"theta_deg must lie strictly between 0 and 90 degrees, got {self.theta_deg!r}")
         if not (0.0 <= self.polydispersity < 1.0):
             raise ValueError(f"polydispersity must lie in [0, 1), got {self.polydispersity!r}")
+        for name in ("gamma", "v_s", "time_unit", "velocity_unit", "force_unit"):
+            try:
+                value = getattr(self, name)
+            except (OverflowError, ZeroDivisionError):
+                value = math.inf
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"these physics give {name} = {value!r} (a_p = {self.a_p!r} m, mu = {self.mu!r} Pa s, k_n = {self.k_n!r} N/m): "
+                    "out of the range floating point holds; give physical values"
+                )
 
     @property
     def theta(self) -> float:

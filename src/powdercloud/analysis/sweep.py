@@ -105,10 +105,16 @@ def _nanmean(values: Sequence[float]) -> float:
     return float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else math.nan
 
 
+MIN_INTERVAL_REPLICAS = 3
+"""The fewest replicas an interval is given from: with two, a bootstrap interval is only their two values."""
+
+
 def sweep_rows(groups: Sequence[GroupAnalysis], per_group: Sequence[Sequence[RunAnalysis]], differing: Sequence[str]) -> list[dict[str, Any]]:
     """One row per group: ``setup``, ``a_p_mm``, ``kernel``, ``n_replicas``, each differing parameter
-    under its dotted name (:func:`swept`), and per observable ``<name>`` (the mean over replicas), ``<name>_low`` and
-    ``<name>_high`` (its 95 % bootstrap interval over replicas; NaN with one replica).
+    under its dotted name (:func:`swept`), and per observable ``<name>`` (the mean over replicas),
+    ``<name>_sd`` (the standard deviation across replicas; NaN with one), ``<name>_low`` and
+    ``<name>_high`` (its 95 % bootstrap interval over replicas; NaN with fewer than
+    :data:`MIN_INTERVAL_REPLICAS`).
 
     Parameters
     ----------
@@ -124,8 +130,18 @@ def sweep_rows(groups: Sequence[GroupAnalysis], per_group: Sequence[Sequence[Run
         row.update({name: group.parameters.get(name) for name in swept(differing)})
         values = [run_observables(a) for a in analyses]
         for name in OBSERVABLES:
-            est = bootstrap([v[name] for v in values], _nanmean)
-            row.update({name: est.value, f"{name}_low": est.low, f"{name}_high": est.high})
+            sample = np.array([v[name] for v in values], dtype=np.float64)
+            finite = sample[np.isfinite(sample)]
+            est = bootstrap(list(sample), _nanmean)
+            wide = len(finite) >= MIN_INTERVAL_REPLICAS
+            row.update(
+                {
+                    name: est.value,
+                    f"{name}_sd": float(finite.std(ddof=1)) if len(finite) > 1 else math.nan,
+                    f"{name}_low": est.low if wide else math.nan,
+                    f"{name}_high": est.high if wide else math.nan,
+                }
+            )
         rows.append(row)
     return rows
 
@@ -174,16 +190,20 @@ def write_csv(rows: Sequence[Mapping[str, Any]], path: str | os.PathLike) -> Pat
 
 def format_table(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str]) -> str:
     """A plain-text table for a terminal: the group (set-up, a_p, the differing parameters), the
-    replicas, and each observable that some row has, as ``mean [low, high]``.  The rows may come from
-    JSON (``analysis.json``'s ``table``), where NaN is null."""
+    replicas, and each observable that some row has, as ``mean [low, high]`` (``mean ± sd`` with fewer
+    than :data:`MIN_INTERVAL_REPLICAS` replicas, no interval).  The rows may come from JSON
+    (``analysis.json``'s ``table``), where NaN is null."""
     number = lambda v: math.nan if v is None else float(v)  # noqa: E731
     shown = [name for name in OBSERVABLES if any(math.isfinite(number(row[name])) for row in rows)]
 
     def cell(row: Mapping[str, Any], name: str) -> str:
         value, lo, hi = (number(row[k]) for k in (name, f"{name}_low", f"{name}_high"))
+        sd = number(row.get(f"{name}_sd"))
         if not math.isfinite(value):
             return "-"
-        return f"{value:.3g}" + (f" [{lo:.3g}, {hi:.3g}]" if math.isfinite(lo) else "")
+        if math.isfinite(lo):
+            return f"{value:.3g} [{lo:.3g}, {hi:.3g}]"
+        return f"{value:.3g}" + (f" ± {sd:.2g}" if math.isfinite(sd) else "")
 
     header = ["setup", "a_p [mm]", *parameters, "replicas", *(OBSERVABLES[n] for n in shown)]
     body = [
@@ -191,4 +211,7 @@ def format_table(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str]) -
         for row in rows
     ]
     widths = [max(len(line[k]) for line in [header, *body]) for k in range(len(header))]
-    return "\n".join("  ".join(text.ljust(w) for text, w in zip(line, widths)).rstrip() for line in [header, *body])
+    table = "\n".join("  ".join(text.ljust(w) for text, w in zip(line, widths)).rstrip() for line in [header, *body])
+    if any(int(row["n_replicas"]) < MIN_INTERVAL_REPLICAS for row in rows):
+        table += f"\n(a row of fewer than {MIN_INTERVAL_REPLICAS} replicas: mean ± sd across them, no interval)"
+    return table

@@ -53,12 +53,13 @@ def resting_overlap(gamma: float, theta_deg: float) -> float:
 
 def estimated_steps(resolved: Any) -> float:
     """The steps a run (a :class:`~.resolve.ResolvedRun`) takes: exactly, for a fixed-step integrator; about
-    :data:`RKC_STEPS_PER_TRAVEL` per a_p / v_s of simulated time for an adaptive one, and at least
-    one a frame."""
+    :data:`RKC_STEPS_PER_TRAVEL` per a_p / v_s of simulated time for an adaptive one, at least one a
+    frame, and at least t_end over the step's bound where one is given."""
     if resolved.steps_per_frame is not None:
         return float(resolved.n_frames) * resolved.steps_per_frame
     p = resolved.params
-    return max(float(resolved.n_frames), RKC_STEPS_PER_TRAVEL * resolved.t_end * p.time_unit * p.v_s / p.a_p)
+    bound = resolved.t_end / resolved.dt if resolved.dt else 0.0
+    return max(float(resolved.n_frames), RKC_STEPS_PER_TRAVEL * resolved.t_end * p.time_unit * p.v_s / p.a_p, bound)
 
 
 def check_feasible(resolved: Any) -> list[str]:

@@ -160,8 +160,13 @@ def connect(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S):
     """
     from distributed import Client
 
-    host, _, port = address.split("://", 1)[-1].rpartition(":")
+    scheme, sep, rest = address.partition("://")
+    host, _, port = (rest if sep else address).rpartition(":")
     advice = "start one (dask scheduler), or leave out --scheduler to run on a local cluster"
+    if (sep and scheme not in ("tcp", "tls")) or not host or not port.isdigit():
+        raise SchedulerError(
+            f"--scheduler {address!r} is not a scheduler's address; give tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786), or leave it out"
+        )
     if host and port.isdigit():
         try:
             socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()

@@ -107,9 +107,11 @@ class EnsembleStatus:
         return "\n".join(lines)
 
 
-def _member_status(root: Path, member: Member, skipped: bool) -> MemberStatus:
+def _member_status(root: Path, member: Member, skipped: bool, error: str | None) -> MemberStatus:
     folder = root / member.key
     if not (folder / MANIFEST).exists():
+        if error is not None:  # it failed before its run folder was written (e.g. its force was refused)
+            return MemberStatus(member, "failed", 0.0, 0.0, error)
         return MemberStatus(member, "skipped", 1.0, 0.0) if skipped else MemberStatus(member, "pending", 0.0, 0.0)
     try:
         run = open_run(folder)
@@ -126,4 +128,5 @@ def ensemble_status(path: str | os.PathLike) -> EnsembleStatus:
     root = Path(path)
     record = read_ensemble(root)
     skipped = set(record.skipped)
-    return EnsembleStatus(root, record.name or root.name, tuple(_member_status(root, m, m.key in skipped) for m in record.members), record.slots)
+    members = tuple(_member_status(root, m, m.key in skipped, record.errors.get(m.key)) for m in record.members)
+    return EnsembleStatus(root, record.name or root.name, members, record.slots)

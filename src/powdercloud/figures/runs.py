@@ -15,7 +15,7 @@ from .. import facts
 from ..analysis import angle as angle_mod
 from ..analysis import heads, replicas
 from ..analysis.replicas import Band
-from ..analysis.results import AnalysisFile, GroupAnalysis, RunAnalysis
+from ..analysis.results import AnalysisFile, GroupAnalysis, RunAnalysis, read_analysis
 from ..analysis.runs import RunsAnalysis, analyze_runs
 from ..analysis.sweep import swept, write_csv
 from .curves import Scatter, fig9a_head_size, fig9b_width_histogram, fig9c_width_vs_radius, fig_front_speed, fig_head_size_vs_speed
@@ -275,7 +275,9 @@ def report_runs(
 
     Also written: ``sweep.csv``, the main observables per group of replicas with their 95 % intervals
     (:mod:`powdercloud.analysis.sweep`; also under ``table`` in the analysis), and where the groups
-    are points of a sweep, ``sweep.png``, each observable against the swept parameter.
+    are points of a sweep, ``sweep.png``, each observable against the swept parameter.  The files an
+    earlier analysis in ``out_dir`` wrote (its ``analysis.json`` lists them) are removed first, so
+    that no figure of before stays beside the new ones.
 
     Parameters
     ----------
@@ -291,6 +293,7 @@ def report_runs(
         Show the analysis's progress (:func:`~powdercloud.analysis.runs.analyze_runs`).
     """
     analysis = analyze_runs(run_dirs, samples=samples, progress=progress)
+    _remove_previous(Path(out_dir))
     files = draw_analysis(analysis, out_dir) if figures else []
     rows = analysis.rows()
     Path(out_dir).mkdir(parents=True, exist_ok=True)
@@ -299,3 +302,19 @@ def report_runs(
         fig_sweep(rows, parameters, path=Path(out_dir) / "sweep")
         files.extend(Path(out_dir) / f"sweep{ext}" for ext in (".png", ".pdf"))
     return analysis.write(out_dir, files, rows)
+
+
+def _remove_previous(out_dir: Path) -> None:
+    """Remove the files an earlier analysis wrote into ``out_dir`` (the figures its analysis.json
+    lists, its sweep table and figure, the file itself), and nothing outside ``out_dir``."""
+    if not (out_dir / "analysis.json").is_file():
+        return
+    try:
+        listed = read_analysis(out_dir).figures
+    except (ValueError, KeyError, TypeError, OSError):
+        listed = ()
+    root = out_dir.resolve()
+    for name in (*listed, "sweep.csv", "sweep.png", "sweep.pdf", "analysis.json"):
+        path = out_dir / Path(name).name  # by name, in out_dir only
+        if path.resolve().parent == root and path.is_file() and not path.is_symlink():
+            path.unlink()

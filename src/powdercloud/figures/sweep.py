@@ -23,7 +23,9 @@ def _numeric(values: Sequence[Any]) -> bool:
 
 
 def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path: str | Path | None = None) -> Figure:
-    """Each observable that a row has against the sweep.
+    """Each observable that a row has against the sweep: the mean over replicas, its 95 % interval
+    (bars, from 3 replicas on) and the spread across replicas (± one standard deviation, shaded), on an
+    axis that spans at least :data:`MIN_SPAN` of the values, so that noise does not read as a trend.
 
     Parameters
     ----------
@@ -53,8 +55,12 @@ def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path
             y = np.array([rows[k][name] for k in members])[order]
             lo = np.array([rows[k][f"{name}_low"] for k in members])[order]
             hi = np.array([rows[k][f"{name}_high"] for k in members])[order]
+            sd = np.array([rows[k].get(f"{name}_sd", math.nan) for k in members], dtype=np.float64)[order]
             err = np.where(np.isfinite(lo), [y - lo, hi - y], 0.0)
             ax.errorbar(x[order], y, yerr=err, ms=4, capsize=3, label=label, **style.kwargs)
+            if np.isfinite(sd).any():
+                ax.fill_between(x[order], y - sd, y + sd, color=style.kwargs.get("color"), alpha=0.15, lw=0)
+        _floor_span(ax)
         ax.set_ylabel(OBSERVABLES[name])
         if on_axis:
             ax.set_xlabel(parameters[0])
@@ -71,3 +77,16 @@ def fig_sweep(rows: Sequence[Mapping[str, Any]], parameters: Sequence[str], path
     legend_if_labelled(axes[0], list(lines), fontsize=7)
     save_figure(fig, path)
     return fig
+
+
+MIN_SPAN = 0.1
+"""The least span of a sweep panel's axis, relative to the largest value shown (10 %)."""
+
+
+def _floor_span(ax) -> None:
+    """Widen the axis to :data:`MIN_SPAN` of its largest value where the data span less."""
+    lo, hi = ax.get_ylim()
+    need = MIN_SPAN * max(abs(lo), abs(hi))
+    if hi - lo < need:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - need / 2, mid + need / 2)

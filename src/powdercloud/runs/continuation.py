@@ -112,7 +112,7 @@ def resume_point(
     _set_aside(folder.rejected_files)
     setup = manifest.setup
     configuration = Configuration(
-        np.array(ckpt.positions, dtype=np.float64), np.array(ckpt.radii, dtype=np.float64), setup.plane, setup.name, dict(setup.info)
+        np.array(ckpt.positions, dtype=np.float64), np.array(ckpt.radii, dtype=np.float64), setup.plane, setup.title, dict(setup.info)
     )
     frames = ckpt.progress.frames
     truncate_gsd(run_dir / TRAJECTORY, kept_frames(frames, resolved.trajectory_every, resolved.n_frames))

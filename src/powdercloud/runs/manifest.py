@@ -184,6 +184,7 @@ class Manifest(Record):
                 info_si=info_si(info, resolved.params.a_p),
                 initial_state_sha256=fingerprint(configuration.positions, configuration.radii),
                 initial_state_file=None if named else setup.path,
+                label=None if named else configuration.name,
             ),
             resolved=ResolvedRecord.of(resolved),
             observables_columns=tuple(observable_columns),

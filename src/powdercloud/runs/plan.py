@@ -62,6 +62,15 @@ class RunPlan:
     repeats: Manifest | None = None
     state_file: bytes | None = None
 
+    def __repr__(self) -> str:
+        c, conf = self.config, self.configuration
+        return (
+            f"RunPlan({conf.name}, N = {conf.n}, plane {conf.plane}, a_p = {c.physics.a_p_mm:g} mm, t_end = {c.run.t_end_ms:g} ms, "
+            f"{self.resolved.method.kernel} / {self.resolved.method.backend} / {self.resolved.method.integrator}"
+            + (f", {len(self.resolved.forces)} force(s)" if self.resolved.forces else "")
+            + "; settings_text() for every parameter)"
+        )
+
     @property
     def config(self) -> RunConfig:
         """The resolved configuration."""

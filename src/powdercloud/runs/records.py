@@ -82,6 +82,9 @@ class SetupRecord(Record):
         Fingerprint of the initial positions and radii (:func:`~powdercloud.runs.provenance.fingerprint`).
     initial_state_file : str or None
         The run folder's copy of the initial-state file, for a file set-up.
+    label : str or None
+        A file set-up's own name (the Configuration's, e.g. "ellipse"; the file's stem by default),
+        which its trajectory and analysis carry.
     """
 
     name: str
@@ -93,6 +96,12 @@ class SetupRecord(Record):
     info_si: dict[str, float] = Field(default_factory=dict)
     initial_state_sha256: str | None = None
     initial_state_file: str | None = None
+    label: str | None = None
+
+    @property
+    def title(self) -> str:
+        """The set-up's name, or a file set-up's own (:attr:`label`)."""
+        return self.label or self.name
 
 
 _AREAS, _VOLUMES = ("area",), ("volume",)

@@ -214,7 +214,7 @@ class Run:
         lines = [
             f"run        {self.path}",
             f"status     {self._state_text()}",
-            f"set-up     {setup.name} (plane {setup.plane}), N = {setup.n}, {origin}",
+            f"set-up     {setup.name}{f' ({setup.label})' if setup.label else ''} (plane {setup.plane}), N = {setup.n}, {origin}",
             f"a_p        {cfg.physics.a_p_mm:g} mm; gamma = {res.gamma:.4g}; v_s = {res.v_s_m_s:.4g} m/s "
             f"({regime(params, res.v_s_m_s).text()}); theta = {res.physics_si.theta_deg:g} deg",
             f"method     kernel {res.kernel}, back end {res.backend}, integrator {res.integrator}, {res.step_text}"

@@ -236,5 +236,5 @@ def read_run(run_dir: str | os.PathLike) -> Trajectory:
         raise RunFolderError(f"trajectory {path} is unreadable ({exc})") from None
     if radii is None or initial is None:
         raise RunFolderError(f"trajectory {path} has no frames")
-    config = Configuration(initial, radii, plane, setup.name, dict(setup.info))
+    config = Configuration(initial, radii, plane, setup.title, dict(setup.info))
     return Trajectory(config, params, frames, method=manifest.method, forces=manifest.forces)

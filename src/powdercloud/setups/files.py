@@ -20,7 +20,7 @@ def check_configuration(config: Configuration, tolerance: float = 1e-9) -> None:
         raise ValueError("positions contain NaN or infinite values")
     if not np.all(np.isfinite(radii) & (radii > 0)):
         bad = int(np.flatnonzero(~(np.isfinite(radii) & (radii > 0)))[0])
-        raise ValueError(f"radius of particle {bad} is {radii[bad]!r}; radii must be positive")
+        raise ValueError(f"radius of particle {bad} is {float(radii[bad]):g} (in units of a_p); radii must be positive")
     pairs = pairs_within(pos, 2 * float(radii.max()))
     if len(pairs):
         gap = np.linalg.norm(pos[pairs[:, 1]] - pos[pairs[:, 0]], axis=1) - radii[pairs].sum(axis=1)

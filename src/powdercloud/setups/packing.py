@@ -50,6 +50,11 @@ def area_fraction(config: Configuration, area: float) -> float:
     return float(np.pi * np.sum(config.radii**2) / area)
 
 
+MAX_SLOTS = 1024
+"""The most particles the packing's cells are sized to hold, ``(r_max / r_min + 1)^D``: a spread of
+radii beyond it (about 31 in 2D, 9 in 3D) would make the packing's grid too large to fill."""
+
+
 @numba.njit(cache=True)
 def _rsa(candidates, radii, lo, cell, ncell, slots, wall, placed, count):
     """Place particles ``count..`` at the first candidates that overlap nothing; return the new count.
@@ -162,8 +167,18 @@ def random_packing(
     ------
     RuntimeError
         If the shape is too small to hold the particles at this density.
+    ValueError
+        If the radii are too spread to pack (:data:`MAX_SLOTS`).
     """
     n, dim = len(radii), len(lo)
+    spread = float(radii.max()) / float(radii.min())
+    if (spread + 1.0) ** dim > MAX_SLOTS:
+        most = MAX_SLOTS ** (1.0 / dim) - 1.0
+        raise ValueError(
+            f"radii from {float(radii.min()):.3g} to {float(radii.max()):.3g} a_p (largest over smallest {spread:.3g}) are too "
+            f"spread for the random packing, which would take for ever; keep that ratio below {most:.3g} in {dim}D "
+            f"(a polydispersity below {(most - 1.0) / (most + 1.0):.3g})"
+        )
     cell = 2.0 * float(radii.max()) + 1e-9
     ncell = np.maximum(1, np.ceil((hi - lo) / cell).astype(np.int64) + 1)
     if dim == 2:

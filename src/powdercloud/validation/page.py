@@ -151,7 +151,8 @@ def write_page(path: Path, families: list[Family], figures: dict[str, Path], com
         "",
         f"Written by `{command}`"
         + (" (fast checks only: the long cloud ensembles are left out)" if fast else "")
-        + "; do not edit by hand. `powdercloud validate --fast` runs the checks that take seconds (they run in CI, "
+        + "; do not edit by hand (`powdercloud validate --write` writes it; without `--write` the page goes to a "
+        "temporary or given folder). `powdercloud validate --fast` runs the checks that take seconds (they run in CI, "
         "tests/test_validation.py); the long rows (clouds of 3000 to 100 000 spheres) are kept in "
         f"[{LONG_RESULTS}]({LONG_RESULTS}) and redrawn from it; `--recompute` measures them again (minutes).",
         "",
