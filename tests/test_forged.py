@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +28,17 @@ OVERRIDES = {"setup.n": 30, "run.t_end_ms": 0.05, "run.frame_interval_ms": 0.005
 """A run of 11 frames."""
 
 
+ARGV = ["powdercloud", "run", "circle"]
+"""The command line the manifests record, the same however pytest was called (the property test's
+edits pick manifest fields by index)."""
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("forged") / "reference"
-    runs.start("circle", out, overrides=OVERRIDES, checkpoint_every=0)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sys, "argv", ARGV)
+        runs.start("circle", out, overrides=OVERRIDES, checkpoint_every=0)
     return out
 
 
@@ -39,6 +47,7 @@ def interrupted(tmp_path_factory) -> Path:
     """The reference run stopped by a full disk at frame 7, checkpoints at frames 7 and 6 (counts)."""
     out = tmp_path_factory.mktemp("forged") / "interrupted"
     with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sys, "argv", ARGV)
         disk_full_at_frame(mp, 8)
         with pytest.raises(runs.RunError, match="no space left"):
             runs.start("circle", out, overrides=OVERRIDES, checkpoint_every=0)
@@ -83,6 +92,25 @@ FORGERIES = {
     "another run's id": ({"run_id": "0" * 32}, "belongs to another run"),
     "N changed": ({"positions": lambda p: p[:-1], "radii": lambda a: a[:-1]}, "holds 29 particles"),
 }
+
+
+def test_the_thread_count_comes_from_the_checkpoint_not_the_editable_manifest(run_dir, reference):
+    """The far-field sums depend on numba's thread count in the last bits: a continuation uses the count
+    its checkpoint was computed with (checksummed, tied to the manifest), so a manifest edited to
+    another count still gives the uninterrupted run bit for bit; a count that is none is refused."""
+    import numba
+
+    assert rc.read_checkpoint(run_dir / rf.CHECKPOINT).threads == numba.get_num_threads()
+    path = run_dir / rf.MANIFEST
+    data = json.loads(path.read_text())
+    for wrong, outcome in ((0, "refused"), (-1, "refused"), (numba.get_num_threads() % 2 + 1, "recovered")):
+        data["environment"]["numba_threads"] = wrong
+        path.write_text(json.dumps(data))
+        if outcome == "refused":
+            with pytest.raises(RunFolderError, match="environment.numba_threads: input should be greater than or equal to 1"):
+                runs.resume(run_dir)
+        else:
+            assert_recovers(run_dir, reference)
 
 
 @pytest.mark.parametrize("forgery", FORGERIES, ids=list(FORGERIES))
@@ -291,37 +319,49 @@ def _edit(run_dir: Path, target: str, index: int, pick: int) -> str:
     return "manifest " + ".".join(map(str, where))
 
 
+def _every_edit(run_dir: Path) -> list[tuple[str, int, int]]:
+    """Every single edit of the interrupted run: each manifest leaf in its 4 ways, each checkpoint entry
+    in 8 (elements of an array at 8 places), each cell of the table's first 7 rows."""
+    leaves = len(_leaves(json.loads((run_dir / rf.MANIFEST).read_text())))
+    entries = len([v for v in rc.read_payload(run_dir / rf.CHECKPOINT).values() if not isinstance(v, dict)])
+    columns = len((run_dir / rf.OBSERVABLES).read_text().splitlines()[0].split(","))
+    return (
+        [("manifest", i, p) for i in range(leaves) for p in range(4)]
+        + [("checkpoint", i, p) for i in range(entries) for p in range(8)]
+        + [("table", i, p) for i in range(7) for p in range(columns)]
+    )
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(1200)
-def test_any_single_edit_is_refused_or_recovered_bit_for_bit(interrupted, reference, tmp_path_factory):
-    """A random edit of one field of the checkpoint, the table or the manifest of an interrupted run:
-    resume either refuses it with a one-line message, or gives the uninterrupted run bit for bit
-    (trajectory and table, wall-clock times aside); it never continues into another run."""
-    from hypothesis import HealthCheck, given, settings
-    from hypothesis import strategies as st
-
+def test_every_single_edit_is_refused_or_recovered_bit_for_bit(interrupted, reference, tmp_path_factory):
+    """Every edit of one field of the checkpoint, the table or the manifest of an interrupted run (about
+    750): resume either refuses it with a one-line message, or gives the uninterrupted run bit for bit
+    (trajectory and table, wall-clock times aside); it never continues into another run, and never
+    fails with an error that is not the folder's."""
     from powdercloud.runs import observables as ro
 
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
     expected = (chunks(reference / rf.TRAJECTORY), strip(ro.read_observables(reference / rf.OBSERVABLES)))
-
-    outcomes = {"refused": 0, "recovered": 0}
-
-    @settings(max_examples=200, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
-    @given(st.sampled_from(["checkpoint", "table", "manifest"]), st.integers(0, 10**6), st.integers(0, 10**6))
-    def one(target, index, pick):
+    outcomes: dict[str, int] = {"refused": 0, "recovered": 0}
+    wrong: list[str] = []
+    for target, index, pick in _every_edit(interrupted):
         run_dir = tmp_path_factory.mktemp("edit") / "run"
         shutil.copytree(interrupted, run_dir)
-        what = _edit(run_dir, target, index, pick)
+        what = f"{_edit(run_dir, target, index, pick)} (way {pick})"
         try:
             runs.resume(run_dir)
         except (runs.RunError, ConfigError) as exc:
-            assert str(exc) and "\n" not in str(exc), what
             outcomes["refused"] += 1
-            return
-        got = (chunks(run_dir / rf.TRAJECTORY), strip(ro.read_observables(run_dir / rf.OBSERVABLES)))
-        assert got == expected, f"{what}: continued into another run"
-        outcomes["recovered"] += 1
-
-    one()
-    assert min(outcomes.values()) >= 20, outcomes  # both ways out are taken: the edits reach what matters
+            if not str(exc) or "\n" in str(exc):
+                wrong.append(f"{what}: refused on more than one line: {exc}")
+        except Exception as exc:  # noqa: BLE001  (the test reports every way out that is not the folder's)
+            wrong.append(f"{what}: {type(exc).__name__}: {exc}")
+        else:
+            got = (chunks(run_dir / rf.TRAJECTORY), strip(ro.read_observables(run_dir / rf.OBSERVABLES)))
+            outcomes["recovered"] += 1
+            if got != expected:
+                wrong.append(f"{what}: continued into another run")
+        shutil.rmtree(run_dir.parent)
+    assert not wrong, "\n".join(wrong)
+    assert min(outcomes.values()) >= 200, outcomes  # both ways out are taken: the edits reach what matters

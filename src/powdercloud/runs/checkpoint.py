@@ -78,6 +78,9 @@ class RunCheckpoint:
     table_sha256 : str or None
         SHA-256 of the table's header and its first ``progress.frames`` rows when it was written
         (None in checkpoints written before it was recorded).
+    threads : int or None
+        The numba thread count the state was computed with (the far-field sums depend on it in the
+        last bits; a continuation uses it); None in checkpoints written before it was recorded.
     sha256 : str
         SHA-256 of the file's payload (set by :func:`read_checkpoint`; what the manifest's status
         records of its newest checkpoint).
@@ -89,6 +92,7 @@ class RunCheckpoint:
     simulation: dict[str, Any]
     written: str = ""
     table_sha256: str | None = None
+    threads: int | None = None
     sha256: str = ""
 
     @property
@@ -120,6 +124,7 @@ class RunCheckpoint:
             "radii": np.ascontiguousarray(self.radii, dtype=np.float64),
             "written": self.written,
             **({} if self.table_sha256 is None else {"table_sha256": self.table_sha256}),
+            **({} if self.threads is None else {"numba_threads": self.threads}),
             **self.simulation,
         }
 
@@ -169,10 +174,15 @@ class RunCheckpoint:
         table = data.get("table_sha256")
         if table is not None and not (isinstance(table, str) and len(table) == 64):
             raise bad(f"table_sha256 = {table!r} is not a SHA-256")
-        keys = {"run_id", "frames", "wall_s", "front_x", "front_time", "progress_steps", "progress_stages", "radii", "written", "table_sha256"}
-        simulation = {k: v for k, v in data.items() if k not in keys}
-        return cls(run_id, progress, radii, simulation, str(data.get("written", "")), table)
+        threads = number("numba_threads", int, 1) if "numba_threads" in data else None
+        simulation = {k: v for k, v in data.items() if k not in _RECORD_KEYS}
+        return cls(run_id, progress, radii, simulation, str(data.get("written", "")), table, threads)
 
+
+_RECORD_KEYS = frozenset(
+    ("run_id", "frames", "wall_s", "front_x", "front_time", "progress_steps", "progress_stages", "radii", "written", "table_sha256", "numba_threads")
+)
+"""The payload's entries that are the record's own; the others are the engine's state."""
 
 _CKPT_MAGIC = b"POWDERCLOUD-CHECKPOINT 1\n"
 

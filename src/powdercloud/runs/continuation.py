@@ -49,11 +49,15 @@ class ResumePoint:
         the run starts again from t = 0.
     progress : Progress or None
         Where the recorder stands (None from t = 0).
+    threads : int or None
+        The numba thread count the checkpoint's state was computed with (None from t = 0, or from a
+        checkpoint that does not say).
     """
 
     configuration: Configuration
     state: dict[str, Any] | None
     progress: Progress | None
+    threads: int | None = None
 
 
 def resume_point(
@@ -118,7 +122,7 @@ def resume_point(
     truncate_gsd(run_dir / TRAJECTORY, kept_frames(frames, resolved.trajectory_every, resolved.n_frames))
     truncate_observables(run_dir / OBSERVABLES, frames)
     log.info("continuing %s from frame %d, t = %.4g ms", run_dir, frames, ckpt.time * resolved.params.time_unit * 1e3)
-    return resolved, ResumePoint(configuration, ckpt.simulation, ckpt.progress)
+    return resolved, ResumePoint(configuration, ckpt.simulation, ckpt.progress, ckpt.threads)
 
 
 def _set_aside(files: Sequence[Path]) -> None:

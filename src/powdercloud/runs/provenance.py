@@ -10,6 +10,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+from pydantic import Field
 
 from .records import Record
 
@@ -33,7 +34,7 @@ class Environment(Record):
     platform: str | None = None
     machine: str | None = None
     host: str | None = None
-    numba_threads: int | None = None
+    numba_threads: int | None = Field(default=None, ge=1)
 
     def changes_from(self, other: Environment) -> list[str]:
         """``key old -> new`` for each of what decides the arithmetic (the sources, numpy, numba, Python)

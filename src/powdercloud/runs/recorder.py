@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from ..simulation import Frame
@@ -134,7 +135,7 @@ class RunRecorder:
         self.gsd.sync()
         self.table.sync()
         radii = np.ascontiguousarray(self.sim.config.radii, dtype=np.float64)
-        record = RunCheckpoint(self.run_id, progress, radii, state, now(), self.table.digest())
+        record = RunCheckpoint(self.run_id, progress, radii, state, now(), self.table.digest(), numba.get_num_threads())
         self.checkpoint_sha256 = write_checkpoint(self.run_dir / CHECKPOINT, record.payload(), keep_previous=self.run_dir / CHECKPOINT_PREV)
         self.checkpointed_frames = progress.frames
         self._last_checkpoint = time.monotonic()

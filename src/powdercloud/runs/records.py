@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping
 from datetime import datetime, timezone
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -46,6 +46,11 @@ __all__ = [
 
 State = Literal["running", "interrupted", "failed", "finished"]
 """How a run stands."""
+
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+"""A time, a step or a unit: a finite number above zero (an edited manifest's zero or sign is refused
+where it is read, not met later as an error of arithmetic)."""
 
 
 def now() -> str:
@@ -119,21 +124,21 @@ class Reduced(Record):
     gamma: float
     theta_deg: float
     v_s: float
-    t_end: float
-    frame_interval: float
-    dt_requested: float | None
-    dt: float | None
-    dt_default: float | None
-    dt_limit: float | None
+    t_end: Positive
+    frame_interval: Positive
+    dt_requested: Positive | None
+    dt: Positive | None
+    dt_default: Positive | None
+    dt_limit: Positive | None
 
 
 class Units(Record):
     """The units of the dimensionless numbers, in SI."""
 
-    length_m: float
-    time_s: float
-    velocity_m_s: float
-    force_N: float
+    length_m: Positive
+    time_s: Positive
+    velocity_m_s: Positive
+    force_N: Positive
 
 
 class PhysicsRecord(Record):
@@ -149,9 +154,9 @@ class PhysicsRecord(Record):
     polydispersity: float
     gamma: float
     v_s: float
-    time_unit: float
-    velocity_unit: float
-    force_unit: float
+    time_unit: Positive
+    velocity_unit: Positive
+    force_unit: Positive
 
     @property
     def params(self) -> PhysicalParams:
@@ -205,16 +210,16 @@ class ResolvedRecord(Record):
     units: Units
     gamma: float
     v_s_m_s: float
-    time_unit_s: float
-    t_end_s: float
-    frame_interval_s: float
-    dt_s: float | None
-    dt_requested_s: float | None
-    dt_default_s: float | None
-    dt_limit_s: float | None
+    time_unit_s: Positive
+    t_end_s: Positive
+    frame_interval_s: Positive
+    dt_s: Positive | None
+    dt_requested_s: Positive | None
+    dt_default_s: Positive | None
+    dt_limit_s: Positive | None
     n_frames: int = Field(ge=1)
-    steps_per_frame: int | None
-    n_steps: int | None
+    steps_per_frame: Annotated[int, Field(ge=1)] | None
+    n_steps: Annotated[int, Field(ge=1)] | None
     forces: tuple[ForceRecord, ...] = ()
 
     @classmethod

@@ -123,7 +123,7 @@ def start(
     the_plan = spec if isinstance(spec, RunPlan) else plan(spec, overrides, labels=labels, initial_state=initial_state, allow_code=allow_code)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(the_plan.config)
     the_plan.check_disk(run_dir)
-    with threads_of(the_plan.repeats.environment if the_plan.repeats is not None else None):
+    with threads_of(the_plan.repeats.environment.numba_threads if the_plan.repeats is not None else None):
         sim = the_plan.simulation()
         lock, book = open_new(the_plan, run_dir, overwrite=overwrite, command=command)
         try:
@@ -307,8 +307,9 @@ def resume(
             if not folder.claims_more_than_its_files:
                 raise RunFolderError(f"{run_dir}: {folder.problems[0]}")
             log.warning("%s: the status says finished, but its files end earlier; continuing it from its newest checkpoint", run_dir)
-        with threads_of(manifest.environment):
-            resolved, point = resume_point(run_dir, manifest, folder, allow_code)
+        resolved, point = resume_point(run_dir, manifest, folder, allow_code)
+        # the checkpoint's count (checksummed and tied to the manifest), else the run's start's
+        with threads_of(point.threads or manifest.environment.numba_threads):
             try:
                 sim = Simulation(point.configuration, resolved.params, resolved.method, resolved.forces)
                 if point.state is not None:

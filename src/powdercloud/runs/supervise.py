@@ -31,7 +31,7 @@ from ..simulation import Simulation
 from .checkpoint import Progress
 from .errors import RunError, RunFailed, RunInterrupted
 from .files import RUN_LOG, FolderIdentity
-from .manifest import Environment, Manifest, Status, write_manifest
+from .manifest import Manifest, Status, write_manifest
 from .recorder import RunRecorder
 
 __all__ = ["StatusBook", "Recording", "StopRequested", "ending", "supervise", "threads_of", "stop_on_signals", "run_log"]
@@ -99,12 +99,11 @@ def stop_on_signals() -> Iterator[dict]:
 
 
 @contextlib.contextmanager
-def threads_of(environment: Environment | None) -> Iterator[None]:
-    """Use the numba thread count of a run's environment while inside (the far-field sums depend on it
-    in the last bits)."""
+def threads_of(want: int | None) -> Iterator[None]:
+    """Use ``want`` numba threads while inside, the count a run's state was computed with (the
+    far-field sums depend on it in the last bits); None: the machine's count."""
     import numba
 
-    want = environment.numba_threads if environment is not None else None
     have = numba.get_num_threads()
     if not want or want == have:
         yield
