@@ -44,6 +44,19 @@ def test_the_critical_value_for_large_samples(n):
     assert 0.886 * 0.98 < c < 0.895 * 1.02
 
 
+@pytest.mark.slow
+def test_the_table_of_5_percent_values_is_the_simulation():
+    """The values read for the 5 % level are those the simulation gives (to rounding: ndtr may differ
+    in the last bits between machines), and another level is simulated."""
+    from powdercloud.analysis import stats as S
+
+    assert set(S.LILLIEFORS_5_PERCENT) == set(S.LILLIEFORS_SIZES)
+    for n, value in S.LILLIEFORS_5_PERCENT.items():
+        assert S._simulated_critical(n, 0.05) == pytest.approx(value, rel=1e-9), n
+    assert float(lilliefors_critical(20, level=0.01)) == pytest.approx(S._simulated_critical(20, 0.01), rel=1e-12)
+    assert float(lilliefors_critical(20, level=0.01)) > float(lilliefors_critical(20))
+
+
 def test_the_critical_value_holds_its_level():
     """A Gaussian sample exceeds it about 5 % of the time, an exponential one nearly always."""
     rng = np.random.default_rng(7)

@@ -39,6 +39,16 @@ LILLIEFORS_SIZES = (4, 5, 6, 8, 10, 13, 16, 20, 25, 30, 40, 50, 70, 100, 140, 20
 """The sample sizes at which :func:`lilliefors_critical` simulates, interpolating between them."""
 LILLIEFORS_DRAWS = 20_000
 """Simulated Gaussian samples per size."""
+LILLIEFORS_5_PERCENT = {
+    4: 0.3756356752252649, 5: 0.3445843235048282, 6: 0.32545900433266955, 8: 0.28746789569966086,
+    10: 0.26114113458438065, 13: 0.23372144999791536, 16: 0.21257045388447512, 20: 0.19323868060862612,
+    25: 0.17373027522154189, 30: 0.15866906702701297, 40: 0.13835873906778345, 50: 0.12488685882926703,
+    70: 0.10625016035362402, 100: 0.08908457974210907, 140: 0.07525220071293409, 200: 0.06314837594967351,
+    280: 0.05373100361576481, 400: 0.044971981441258364, 560: 0.03815758903663118, 800: 0.0319651270914665,
+    1000: 0.028709418703540594,
+}  # fmt: skip
+"""The simulation's critical values at the 5 % level, by size (what :func:`lilliefors_critical` reads
+for that level instead of simulating, 5 s a process; tests/test_stats.py simulates them again)."""
 
 
 @dataclass(frozen=True)
@@ -195,7 +205,8 @@ def lilliefors_critical(n: ArrayLike, level: float = 0.05) -> NDArray[np.float64
         raise ValueError(f"level = {level}: give a probability in (0, 1)")
     sizes = np.asarray(n, dtype=np.float64)
     grid = np.array(LILLIEFORS_SIZES, dtype=np.float64)
-    scaled = np.array([_simulated_critical(int(m), level) * math.sqrt(m) for m in LILLIEFORS_SIZES])
+    known = LILLIEFORS_5_PERCENT if level == 0.05 else {}
+    scaled = np.array([(known[m] if m in known else _simulated_critical(m, level)) * math.sqrt(m) for m in LILLIEFORS_SIZES])
     with np.errstate(invalid="ignore", divide="ignore"):
         value = np.interp(np.log(np.maximum(sizes, 1.0)), np.log(grid), scaled) / np.sqrt(sizes)
     return np.where(sizes >= LILLIEFORS_SIZES[0], value, np.nan)

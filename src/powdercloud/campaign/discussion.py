@@ -15,6 +15,7 @@ sets them against the Stokes drag and the overdamping the model assumes (:mod:`p
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -25,7 +26,8 @@ from ..analysis import verdicts as V
 from ..analysis.readings import DEFAULT, Readings
 from ..regime import SOUND_SPEED_AIR, regime, response_time
 from .cases import Case
-from .claims import CLAIMS, evaluate
+from .claims import CLAIMS
+from .evaluate import cached_row
 
 __all__ = ["Difference", "paired_effect", "STEP_CLAIMS", "StepVerdict", "step_verdicts", "setup_reading", "Meaning", "physical_meaning"]
 
@@ -73,7 +75,8 @@ QUANTITIES: dict[str, dict[str, Callable[[Any], float]]] = {  # of SlopeMeasures
 
 
 def _mean(values: list[float]) -> V.Estimate:
-    return V.bootstrap(values, np.nanmean)
+    """The mean of the replicas' values and its bootstrap interval (every draw at once)."""
+    return V.resample(np.asarray(values, dtype=np.float64), lambda draws: np.nanmean(draws, axis=1))
 
 
 def paired_effect(default: Case, other: Case, readings: Readings = DEFAULT) -> list[Difference]:
@@ -111,15 +114,16 @@ class StepVerdict:
     combinations: int
 
 
-def step_verdicts(default: Case, other: Case) -> list[StepVerdict]:
+def step_verdicts(default: Case, other: Case, cache: str | os.PathLike | None = None) -> list[StepVerdict]:
     """Each claim of :data:`STEP_CLAIMS` on the replicas both cases ran, with each method: the verdicts
-    across the combinations of its readings, and in how many combinations the verdict changed."""
+    across the combinations of its readings, and in how many combinations the verdict changed (rows
+    read from and kept in the cache of rows, :func:`~.evaluate.cached_row`)."""
     common = set(default.replicas) & set(other.replicas)
     a, b = default.subset(common.__contains__), other.subset(common.__contains__)
     out = []
     for c in CLAIMS:
         if c.key in STEP_CLAIMS and c.setup == default.setup:
-            ra, rb = evaluate(c, a), evaluate(c, b)
+            ra, rb = cached_row(c, a, cache=cache), cached_row(c, b, cache=cache)
             changed = sum(p.verdict != q.verdict for p, q in zip(ra.grid, rb.grid))
             out.append(StepVerdict(c.key, ra.verdict, rb.verdict, changed, len(ra.grid)))
     return out

@@ -31,11 +31,11 @@ from ..runs.files import atomic_write
 from . import claims
 from .cache import code_digest, default_cache, measure_cases
 from .cases import Case, group_cases
-from .claims import CLAIMS, evaluate, grid_of
+from .claims import CLAIMS, Claim, evaluate, grid_of
 from .outcomes import Row
 from .summary import load_summary
 
-__all__ = ["SETS", "RowSets", "split", "evaluate_all"]
+__all__ = ["SETS", "RowSets", "split", "evaluate_all", "cached_row"]
 
 log = logging.getLogger("powdercloud")
 
@@ -171,3 +171,15 @@ def evaluate_all(
     position = {name: k for k, name in enumerate(cases)}
     ranked = lambda row: (order[row.key.rsplit("-", 1)[0]], position[row.case])  # noqa: E731  (the paper's order of claims and cases)
     return RowSets(**{name: {r.key: r for r in sorted(rows.values(), key=ranked)} for name, rows in out.items()})
+
+
+def cached_row(claim: Claim, part: Case, readings: Readings = DEFAULT, cache: str | os.PathLike | None = None) -> Row:
+    """:func:`~.claims.evaluate` of one claim on one set of replicas (measured), read from the cache of
+    rows where it holds it (the same key as :func:`evaluate_all`'s), else evaluated and kept there."""
+    path = _row_file(Path(cache) if cache is not None else default_cache(), claim.key, part, readings, _rules_digest())
+    row = _read_row(path) if path.is_file() else None
+    if row is None:
+        row = evaluate(claim, part, readings)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, json.dumps(row.to_dict()).encode())
+    return row

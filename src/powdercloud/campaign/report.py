@@ -392,7 +392,7 @@ def write_report(
     methods = [(t, c) for t, c in pairs if c.integrator != DEFAULT_INTEGRATOR or c.summaries[0].manifest.config.run.integrator_options]
     shapes = [(t, c) for t, c in pairs if (t, c) not in methods]
     effects = {c.name: paired_effect(t, c, readings) for t, c in methods}
-    steps = {c.name: step_verdicts(t, c) for t, c in methods}
+    steps = {c.name: step_verdicts(t, c, cache) for t, c in methods}
     readings_of_setups = {c.name: setup_reading(t, c, readings) for t, c in shapes}
     meanings = physical_meaning([c for c in cases.values() if c.paper and c.setup == "circle"], readings)
     explained = _notes(Path(notes) if notes is not None else out / "campaign" / "notes.toml")
