@@ -55,13 +55,19 @@ def lattice(n: int, layout: str, rng: np.random.Generator) -> np.ndarray:
     return pts + rng.uniform(-0.1, 0.1, pts.shape)
 
 
-def best(fn, repeat: int) -> float:
+def times_of(fn, repeat: int) -> list[float]:
+    """The wall times of ``repeat`` calls of ``fn`` [s]."""
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return min(times)
+    return times
+
+
+def best(fn, repeat: int) -> float:
+    """The shortest of ``repeat`` calls of ``fn`` [s]."""
+    return min(times_of(fn, repeat))
 
 
 def exact_rows(pos, radii, f, rows, kernel) -> np.ndarray:

@@ -50,6 +50,18 @@ def test_the_committed_format_1_runs_are_read_and_converted():
     assert rm.Manifest.from_dict(older).resolved.backend_options["precision"] == "double"  # float64, the default then
 
 
+def test_a_wall_run_recorded_without_a_precision_continues_in_double(small_run):
+    """Before the wall sum had a precision to choose it summed in float64: a wall kernel's manifest that
+    records none reads as double (not today's default), one of another kernel as it is."""
+    data = small_run.manifest.to_dict()
+    data["resolved"].update(kernel="rpy-wall", backend_options={})
+    assert rm.Manifest.from_dict(data).resolved.backend_options == {"precision": "double"}
+    data["resolved"].update(backend_options={"precision": "mixed"})
+    assert rm.Manifest.from_dict(data).resolved.backend_options == {"precision": "mixed"}
+    data["resolved"].update(kernel="rpy", backend_options={})
+    assert rm.Manifest.from_dict(data).resolved.backend_options == {}
+
+
 def _forged(run: runs.Run, change) -> dict:
     data = run.manifest.to_dict()
     change(data)
@@ -64,6 +76,9 @@ def _forged(run: runs.Run, change) -> dict:
         (lambda d: d["setup"].update(n="40"), "setup.n"),  # a string is not a number
         (lambda d: d["setup"].update(n=True), "setup.n"),  # nor is a boolean
         (lambda d: d["resolved"].update(n_frames=0), "resolved.n_frames"),
+        (lambda d: d["resolved"]["dimensionless"].update(frame_interval=-1.0), "resolved.dimensionless.frame_interval"),
+        (lambda d: d["resolved"].update(t_end_s=0.0), "resolved.t_end_s"),
+        (lambda d: d["environment"].update(numba_threads=0), "environment.numba_threads"),
         (lambda d: d["config"]["physics"].update(a_p_mm=-1.0), "config.physics.a_p_mm"),
         (lambda d: d.update(surprise=1), "surprise"),
     ],

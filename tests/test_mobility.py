@@ -411,10 +411,11 @@ def test_the_registry_takes_the_class_that_serves_the_kernel():
     assert LubricatedWallMobility(np.ones(2), 3).kernel.name == "rpy-wall-lub"  # a wall class's kernel is its own
     radii = np.full(4, 1.0)
     for backend in ("numba", "auto"):
-        op = make_mobility(radii, 2, "rpy-wall", backend, plane="xz", precision="double")  # the wall sum has none
-        assert isinstance(op, WallMobility) and op.options == {} and op.plane == "xz"
-        assert resolved_options(backend, "rpy-wall", {"precision": "double"}) == {}
-    with pytest.raises(ValueError, match=r"has no option tolerance \(its options: none\)"):
+        op = make_mobility(radii, 2, "rpy-wall", backend, plane="xz", precision="double", **({"crossover": 10} if backend == "auto" else {}))
+        assert isinstance(op, WallMobility) and op.options == {"precision": "double"} and op.plane == "xz"  # auto's crossover: not the wall sum's
+        assert resolved_options(backend, "rpy-wall", {"precision": "double"}) == {"precision": "double"}
+        assert resolved_options(backend, "rpy-wall", {}) == {"precision": "mixed"}
+    with pytest.raises(ValueError, match=r"has no option tolerance \(its options: precision\)"):
         make_mobility(radii, 2, "rpy-wall", "numba", plane="xz", tolerance=1e-6)  # not an option of numba
     assert resolved_options("numba", "paper", {}) == {"precision": "mixed"}
     assert resolved_options("numba", "rpy", {"precision": "double"}) == {"precision": "double"}

@@ -267,7 +267,7 @@ def test_a_run_records_its_back_end_options_and_an_older_run_continues_in_float6
         copy = runs.plan(tmp_path / "run" / "manifest.json", overrides={"run.backend": backend})
         assert copy.resolved.config.run.backend == backend
     wall = runs.plan("circle", overrides={**overrides, "run.kernel": "rpy-wall"})
-    assert wall.resolved.backend_options == {}  # the wall sum has no options
+    assert wall.resolved.backend_options == {"precision": "mixed"}  # the wall sum's one option, not auto's crossover
 
 
 def test_a_configuration_built_in_python_runs_resumes_and_is_analysed(tmp_path, monkeypatch, single_thread):

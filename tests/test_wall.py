@@ -11,13 +11,14 @@ import pytest
 
 from powdercloud.mobility import make_mobility
 from powdercloud.mobility.kernels import WALL_KERNELS
+from powdercloud.mobility.reference import pair_coefficients
 from powdercloud.validation.nearwall import brenner_normal, oneill_parallel
 from powdercloud.validation.references import blake
 
 
 def wall_matrix(pos: np.ndarray, radii: np.ndarray) -> np.ndarray:
     """The dense 3N x 3N mobility of the kernel, column by column."""
-    op = make_mobility(radii, 3, "rpy-wall", plane="xyz")
+    op = make_mobility(radii, 3, "rpy-wall", plane="xyz", precision="double")
     n = len(pos)
     cols = []
     for c in range(3 * n):
@@ -25,6 +26,54 @@ def wall_matrix(pos: np.ndarray, radii: np.ndarray) -> np.ndarray:
         f.flat[c] = 1.0
         cols.append(op.apply(pos, f).ravel())
     return np.array(cols).T
+
+
+def swan_brady_dense(pos: np.ndarray, radii: np.ndarray) -> np.ndarray:
+    """The 3N x 3N rpy-wall mobility transcribed in NumPy from Swan & Brady's formulas (mobility/wall.py
+    docstring) and the reference RPY (mobility/reference.py): every ordered pair on its own, no
+    symmetry used, heights below the radius counting as it."""
+    n = len(pos)
+    h = np.maximum(pos[:, 2], radii)
+    m = np.zeros((n, 3, n, 3))
+    eye = np.eye(3)
+    for i in range(n):
+        x = radii[i] / h[i]
+        par, nor = 1 - 9 / 16 * x + x**3 / 8 - x**5 / 16, 1 - 9 / 8 * x + x**3 / 2 - x**5 / 8
+        m[i, :, i, :] = np.diag([par, par, nor]) / (6 * math.pi * radii[i])
+        for j in range(n):
+            if j == i:
+                continue
+            d = pos[i] - pos[j]
+            r = np.linalg.norm(d)
+            a_f, b_f = pair_coefficients(np.array(r), np.array(radii[i]), np.array(radii[j]), "rpy")
+            a = 0.5 * (radii[i] + radii[j])
+            big = np.array([d[0], d[1], h[i] + h[j]])
+            e, rho, hh = big / np.linalg.norm(big), a / np.linalg.norm(big), h[j] / (h[i] + h[j])
+            ez = e[2]
+            f1 = -(3 * (1 + 2 * hh * (1 - hh) * ez**2) * rho + 2 * (1 - 3 * ez**2) * rho**3 - 2 * (1 - 5 * ez**2) * rho**5) / 3
+            f2 = -(3 * (1 - 6 * hh * (1 - hh) * ez**2) * rho - 6 * (1 - 5 * ez**2) * rho**3 + 10 * (1 - 7 * ez**2) * rho**5) / 3
+            f3 = 2 / 3 * ez * (3 * hh * (1 - 6 * (1 - hh) * ez**2) * rho - 6 * (1 - 5 * ez**2) * rho**3 + 10 * (2 - 7 * ez**2) * rho**5)
+            f4 = 2 / 3 * ez * (3 * hh * rho - 10 * rho**5)
+            f5 = -4 / 3 * (3 * hh**2 * ez**2 * rho + 3 * ez**2 * rho**3 + (2 - 15 * ez**2) * rho**5)
+            z = eye[2]
+            w = f1 * eye + f2 * np.outer(e, e) + f3 * np.outer(e, z) + f4 * np.outer(z, e) + f5 * np.outer(z, z)
+            m[i, :, j, :] = a_f * eye + b_f * np.outer(d, d) + w / (8 * math.pi * a)
+    return m.reshape(3 * n, 3 * n)
+
+
+@pytest.mark.parametrize("precision, tolerance", [("double", 1e-12), ("mixed", 1e-6)])
+def test_the_threaded_sum_is_the_transcribed_formula(precision, tolerance):
+    """The compiled sum (each pair once, both directions, threads' buffers) against the NumPy
+    transcription of every ordered pair, for a cloud above the wall and one pressed slightly into it,
+    in double (to rounding) and in mixed precision (to 10^-6 of the largest velocity)."""
+    rng = np.random.default_rng(11)
+    n = 120
+    radii = rng.uniform(0.9, 1.1, n)
+    pos = np.column_stack([rng.uniform(-12, 12, (n, 2)) + 1e4, rng.uniform(0.95, 6.0, n)])  # far from the origin
+    f = rng.normal(size=(n, 3))
+    want = (swan_brady_dense(pos, radii) @ f.ravel()).reshape(n, 3)
+    got = make_mobility(radii, 3, "rpy-wall", plane="xyz", precision=precision).apply(pos, f)
+    assert np.abs(got - want).max() < tolerance * np.abs(want).max()
 
 
 @pytest.mark.parametrize("h", [1.2, 2.0, 4.0, 10.0, 50.0])

@@ -56,8 +56,8 @@ def lone(h: float, kernel: str = "rpy-wall-lub") -> np.ndarray:
 
 
 def dense(kernel: str, pos: np.ndarray, radii: np.ndarray) -> np.ndarray:
-    """The 3N x 3N mobility matrix, column by column."""
-    op = make_mobility(radii, 3, kernel, plane="xyz")
+    """The 3N x 3N mobility matrix, column by column (in double: the tests compare it to rounding)."""
+    op = make_mobility(radii, 3, kernel, plane="xyz", precision="double")
     return np.column_stack([op.apply(pos, e.reshape(-1, 3)).ravel() for e in np.eye(3 * len(pos))])
 
 

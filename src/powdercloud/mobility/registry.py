@@ -11,7 +11,7 @@ for them and say so.
 
 A back end's options (``[run.backend_options]``) are those of its first class.  Another class of
 the back end takes those among them that it declares too and ignores the rest, which set up what it
-does not do (the wall sum has no precision to choose); an option the first class does not know is an
+does not do (the wall sum takes ``numba``'s precision, not ``auto``'s crossover); an option the first class does not know is an
 error.  What the geometry gives, the plane the positions lie in, is not an option: every operator
 takes it (:class:`~.base.MobilityOperator`), and the kernels that do not feel the slope ignore it.
 """
@@ -100,7 +100,7 @@ def _taken(backend: str, cls: type[MobilityOperator], options: Mapping[str, Any]
 def resolved_options(backend: str, kernel: str | Kernel, options: Mapping[str, Any]) -> dict[str, Any]:
     """The options an operator of ``backend`` and ``kernel`` is made with, as a manifest records them:
     the defaults (those not None) of the class that serves the kernel, updated by the ``options`` it
-    takes (none for the wall kernels, whose direct sum has no options)."""
+    takes (for the wall kernels, whose direct sum has one, the precision)."""
     cls = backend_class(backend, kernel)
     defaults = {k: v for k, v in cls.option_names().items() if v is not None}
     return {**defaults, **_taken(backend, cls, options)}

@@ -33,6 +33,8 @@ paper, whose drag is that of an unbounded fluid.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from functools import cache
 from typing import Any
 
 import numba
@@ -42,40 +44,57 @@ from numpy.typing import NDArray
 
 from ..state import get_plane
 from .base import MobilityOperator
-from .kernels import rpy_coefficients
+from .direct import _FLUSH_ROWS, _ROW_CHUNK, DEFAULT_PRECISION
+from .direct import _flush as flush
+from .kernels import rpy_coefficients, rpy_coefficients32
 
-__all__ = ["WallMobility", "wall_correction", "self_wall"]
+__all__ = ["WallMobility", "wall_correction", "wall_correction32", "self_wall"]
 
 _INV_8PI = 1.0 / (8.0 * math.pi)
 
 
-@numba.njit(inline="always")
-def wall_correction(rx, ry, rz_image, h, a):
-    """The wall correction W (module docstring) of the pair tensor, in units of 1/(8π a): a tuple of
-    its nine components (row-major), for R = (rx, ry, rz_image) [lengths], source height h, radius a."""
-    hh = h / rz_image
-    rho = a / math.sqrt(rx * rx + ry * ry + rz_image * rz_image)
-    inv_r = rho / a
-    ex, ey, ez = rx * inv_r, ry * inv_r, rz_image * inv_r
-    ez2 = ez * ez
-    rho3 = rho * rho * rho
-    rho5 = rho3 * rho * rho
-    f1 = -(3.0 * (1.0 + 2.0 * hh * (1.0 - hh) * ez2) * rho + 2.0 * (1.0 - 3.0 * ez2) * rho3 - 2.0 * (1.0 - 5.0 * ez2) * rho5) / 3.0
-    f2 = -(3.0 * (1.0 - 6.0 * hh * (1.0 - hh) * ez2) * rho - 6.0 * (1.0 - 5.0 * ez2) * rho3 + 10.0 * (1.0 - 7.0 * ez2) * rho5) / 3.0
-    f3 = ez * (3.0 * hh * (1.0 - 6.0 * (1.0 - hh) * ez2) * rho - 6.0 * (1.0 - 5.0 * ez2) * rho3 + 10.0 * (2.0 - 7.0 * ez2) * rho5) * 2.0 / 3.0
-    f4 = ez * (3.0 * hh * rho - 10.0 * rho5) * 2.0 / 3.0
-    f5 = -(3.0 * hh * hh * ez2 * rho + 3.0 * ez2 * rho3 + (2.0 - 15.0 * ez2) * rho5) * 4.0 / 3.0
-    return (
-        f1 + f2 * ex * ex,
-        f2 * ex * ey,
-        f2 * ex * ez + f3 * ex,
-        f2 * ey * ex,
-        f1 + f2 * ey * ey,
-        f2 * ey * ez + f3 * ey,
-        f2 * ez * ex + f4 * ex,
-        f2 * ez * ey + f4 * ey,
-        f1 + f2 * ez * ez + f3 * ez + f4 * ez + f5,
-    )
+def _wall(ftype):
+    """The wall correction W (module docstring) in floating-point type ``ftype`` (its constants typed so,
+    so that float32 arithmetic stays float32 in the compiled loop)."""
+    one, two, three, five, six, seven, ten, fifteen = (ftype(c) for c in (1, 2, 3, 5, 6, 7, 10, 15))
+    third, two_thirds, four_thirds = ftype(1.0 / 3.0), ftype(2.0 / 3.0), ftype(4.0 / 3.0)
+
+    @numba.njit(inline="always", fastmath=True, error_model="numpy")
+    def wall_correction(rx, ry, rz_image, h, a):
+        """The wall correction W of the pair tensor, in units of 1/(8π a): a tuple of its nine
+        components (row-major), for R = (rx, ry, rz_image) [lengths], source height h, radius a.
+        W of the pair (j, i) is the transpose of that of (i, j) (the mobility is symmetric)."""
+        hh = h / rz_image
+        inv_r = one / math.sqrt(rx * rx + ry * ry + rz_image * rz_image)
+        rho = a * inv_r
+        ex, ey, ez = rx * inv_r, ry * inv_r, rz_image * inv_r
+        ez2 = ez * ez
+        rho3 = rho * rho * rho
+        rho5 = rho3 * rho * rho
+        f1 = -(three * (one + two * hh * (one - hh) * ez2) * rho + two * (one - three * ez2) * rho3 - two * (one - five * ez2) * rho5) * third
+        f2 = -(three * (one - six * hh * (one - hh) * ez2) * rho - six * (one - five * ez2) * rho3 + ten * (one - seven * ez2) * rho5) * third
+        f3 = (
+            ez * (three * hh * (one - six * (one - hh) * ez2) * rho - six * (one - five * ez2) * rho3 + ten * (two - seven * ez2) * rho5) * two_thirds
+        )
+        f4 = ez * (three * hh * rho - ten * rho5) * two_thirds
+        f5 = -(three * hh * hh * ez2 * rho + three * ez2 * rho3 + (two - fifteen * ez2) * rho5) * four_thirds
+        return (
+            f1 + f2 * ex * ex,
+            f2 * ex * ey,
+            f2 * ex * ez + f3 * ex,
+            f2 * ey * ex,
+            f1 + f2 * ey * ey,
+            f2 * ey * ez + f3 * ey,
+            f2 * ez * ex + f4 * ex,
+            f2 * ez * ey + f4 * ey,
+            f1 + f2 * ez * ez + f3 * ez + f4 * ez + f5,
+        )
+
+    return wall_correction
+
+
+wall_correction = _wall(np.float64)
+wall_correction32 = _wall(np.float32)
 
 
 @numba.njit(inline="always")
@@ -87,55 +106,103 @@ def self_wall(h, a):
     return -(9.0 * inv - 2.0 * inv3 + inv5) / 12.0, -(9.0 * inv - 4.0 * inv3 + inv5) / 6.0
 
 
-@numba.njit(inline="always")
-def _pair(dx, dy, dz, hi, hj, ai, aj, inv_ai, inv_aj, fx, fy, fz):
-    """Velocity at sphere i (radius ai, height hi) from the force (fx, fy, fz) on sphere j, at
-    separation (dx, dy, dz) = x_i - x_j: free-space RPY plus the wall correction."""
-    a_f, b_f, _, _ = rpy_coefficients(dx * dx + dy * dy + dz * dz, ai, aj, inv_ai, inv_aj)
-    dot = dx * fx + dy * fy + dz * fz
-    a = 0.5 * (ai + aj)
-    w = wall_correction(dx, dy, hi + hj, hj, a)
-    cw = _INV_8PI / a
-    return (
-        a_f * fx + b_f * dot * dx + cw * (w[0] * fx + w[1] * fy + w[2] * fz),
-        a_f * fy + b_f * dot * dy + cw * (w[3] * fx + w[4] * fy + w[5] * fz),
-        a_f * fz + b_f * dot * dz + cw * (w[6] * fx + w[7] * fy + w[8] * fz),
-    )
+def _build(mixed: bool) -> Callable:
+    """Compile the pair sum of the wall-corrected tensor in float64 or in mixed precision.
+
+    Each unordered pair is visited once and serves both directions (the free part is symmetric, the
+    wall part of (j, i) the transpose of that of (i, j)); rows are dealt to threads in mirrored pairs
+    and each thread sums into its own buffer, the buffers added in a fixed order, as in
+    :mod:`.direct` (whose docstring gives the mixed precision: float32 pair arithmetic on positions
+    split as ``x = hi + lo``, float64 sums in blocks).  The heights enter as float32 in mixed
+    precision: they are at most the cloud's thickness, so float32 keeps their relative precision.
+    """
+    real = np.float32 if mixed else np.float64
+    rpy = rpy_coefficients32 if mixed else rpy_coefficients
+    wall = wall_correction32 if mixed else wall_correction
+    chunk = _ROW_CHUNK if mixed else 1 << 62
+    flush_rows = _FLUSH_ROWS
+    half_, inv_8pi = real(0.5), real(_INV_8PI)
+
+    @numba.njit(parallel=True, fastmath=True, error_model="numpy")
+    def product(pos, low, heights, radii, inv_radii, forces, n_threads):
+        n = pos.shape[1]
+        buf = np.zeros((n_threads, 3, n))
+        half = (n + 1) // 2
+        for t in prange(n_threads):
+            acc = buf[t]
+            part = np.zeros((3, n), np.float32) if mixed else acc
+            rows = 0
+            for q in range(t * half // n_threads, (t + 1) * half // n_threads):
+                for side in range(2):
+                    i = q if side == 0 else n - 1 - q
+                    if side == 1 and i == q:
+                        break
+                    xi, yi, zi, lxi, lyi, lzi = pos[0, i], pos[1, i], pos[2, i], low[0, i], low[1, i], low[2, i]
+                    hi, ai, inv_ai = heights[i], radii[i], inv_radii[i]
+                    fxi, fyi, fzi = forces[0, i], forces[1, i], forces[2, i]
+                    for j0 in range(i + 1, n, chunk):
+                        j1 = min(j0 + chunk, n)
+                        x, y, z, lx, ly, lz = pos[0, j0:j1], pos[1, j0:j1], pos[2, j0:j1], low[0, j0:j1], low[1, j0:j1], low[2, j0:j1]
+                        h, a, inv_a = heights[j0:j1], radii[j0:j1], inv_radii[j0:j1]
+                        fx, fy, fz = forces[0, j0:j1], forces[1, j0:j1], forces[2, j0:j1]
+                        ux, uy, uz = part[0, j0:j1], part[1, j0:j1], part[2, j0:j1]
+                        vx = vy = vz = real(0.0)
+                        for j in range(j1 - j0):
+                            if mixed:
+                                dx, dy, dz = (xi - x[j]) + (lxi - lx[j]), (yi - y[j]) + (lyi - ly[j]), (zi - z[j]) + (lzi - lz[j])
+                            else:
+                                dx, dy, dz = xi - x[j], yi - y[j], zi - z[j]
+                            a_f, b_f, _, _ = rpy(dx * dx + dy * dy + dz * dz, ai, a[j], inv_ai, inv_a[j])
+                            am = half_ * (ai + a[j])
+                            w = wall(dx, dy, hi + h[j], h[j], am)
+                            cw = inv_8pi / am
+                            gj = b_f * (dx * fx[j] + dy * fy[j] + dz * fz[j])
+                            gi = b_f * (dx * fxi + dy * fyi + dz * fzi)
+                            vx += a_f * fx[j] + gj * dx + cw * (w[0] * fx[j] + w[1] * fy[j] + w[2] * fz[j])
+                            vy += a_f * fy[j] + gj * dy + cw * (w[3] * fx[j] + w[4] * fy[j] + w[5] * fz[j])
+                            vz += a_f * fz[j] + gj * dz + cw * (w[6] * fx[j] + w[7] * fy[j] + w[8] * fz[j])
+                            ux[j] += a_f * fxi + gi * dx + cw * (w[0] * fxi + w[3] * fyi + w[6] * fzi)
+                            uy[j] += a_f * fyi + gi * dy + cw * (w[1] * fxi + w[4] * fyi + w[7] * fzi)
+                            uz[j] += a_f * fzi + gi * dz + cw * (w[2] * fxi + w[5] * fyi + w[8] * fzi)
+                        acc[0, i] += vx
+                        acc[1, i] += vy
+                        acc[2, i] += vz
+                    rows += 1
+                    if mixed and rows % flush_rows == 0:
+                        flush(part, acc)
+            if mixed:
+                flush(part, acc)
+        return buf
+
+    return product
 
 
-@numba.njit(parallel=True, fastmath=True, error_model="numpy")
-def _product(x, y, z, radii, fx, fy, fz, ux, uy, uz):
-    """u_i = Σ_j M_ij F_j over every (i, j), the 3D wall-corrected RPY tensor (rows in parallel;
-    component-major arrays, the j loop split around i so that it vectorises)."""
-    n = x.shape[0]
-    h = np.maximum(z, radii)  # heights below the radius (a slight overlap with the slope) count as it
-    inv = 1.0 / radii  # hoisted out of the pair loop
+_compiled = cache(_build)
+
+
+@numba.njit(parallel=True)
+def _with_self_terms(buf, heights, radii, forces):
+    """The velocities (3, N): the threads' pair sums ``buf`` (T, 3, N), added in a fixed order, and each
+    sphere's own wall-corrected mobility in float64."""
+    n = radii.shape[0]
+    out = np.empty((3, n))
     for i in prange(n):
-        xi, yi, zi, hi, ai, inv_ai = x[i], y[i], z[i], h[i], radii[i], inv[i]
-        par, nor = self_wall(hi, ai)
-        c = _INV_8PI / ai
-        vx = (4.0 / 3.0 + par) * c * fx[i]
-        vy = (4.0 / 3.0 + par) * c * fy[i]
-        vz = (4.0 / 3.0 + nor) * c * fz[i]
-        for j in range(i):
-            px, py, pz = _pair(xi - x[j], yi - y[j], zi - z[j], hi, h[j], ai, radii[j], inv_ai, inv[j], fx[j], fy[j], fz[j])
-            vx += px
-            vy += py
-            vz += pz
-        for j in range(i + 1, n):
-            px, py, pz = _pair(xi - x[j], yi - y[j], zi - z[j], hi, h[j], ai, radii[j], inv_ai, inv[j], fx[j], fy[j], fz[j])
-            vx += px
-            vy += py
-            vz += pz
-        ux[i] = vx
-        uy[i] = vy
-        uz[i] = vz
+        par, nor = self_wall(heights[i], radii[i])
+        c = _INV_8PI / radii[i]
+        for k in range(3):
+            s = (4.0 / 3.0 + (par if k < 2 else nor)) * c * forces[k, i]
+            for t in range(buf.shape[0]):
+                s += buf[t, k, i]
+            out[k, i] = s
+    return out
 
 
 class WallMobility(MobilityOperator):
-    """The wall-corrected RPY mobility by direct summation (numba, threaded; O(N^2), every pair both ways).
+    """The wall-corrected RPY mobility by direct summation (numba, threaded; O(N^2), each pair once).
 
-    The ``rpy-wall`` class of the back ends ``numba`` and ``auto`` (:mod:`.registry`); it has no options.
+    The ``rpy-wall`` class of the back ends ``numba`` and ``auto`` (:mod:`.registry`).  The pair sum
+    of a precision is compiled on first use in a process and shared.  Results are bit-reproducible for
+    a given thread count.
 
     Parameters
     ----------
@@ -145,13 +212,20 @@ class WallMobility(MobilityOperator):
         How the simulated coordinates sit above the wall: "xy" at z = a_i (resting on the slope; the
         in-plane block), "xz" at y = 0, "xyz" as they are (the default for 3 coordinates).  The plane
         "free" has no wall and is refused.
+    precision : {"double", "mixed"}
+        As for :class:`~.direct.DirectMobility` (default ``"mixed"``: pair arithmetic in float32, sums
+        and self terms in float64; velocities within 10^-6 of the largest of ``"double"``'s).
     """
 
     name = "numba"
     kernels = ("rpy-wall",)
 
-    def __init__(self, radii, dim: int, kernel=None, **options: Any) -> None:
+    def __init__(self, radii, dim: int, kernel=None, precision: str = DEFAULT_PRECISION, **options: Any) -> None:
         super().__init__(radii, dim, kernel or self.kernels[0], **options)
+        if precision not in ("double", "mixed"):
+            raise ValueError(f"precision must be 'double' or 'mixed', got {precision!r}")
+        self.precision = precision
+        self.options = {"precision": precision}
         if self.plane is None and dim != 3:
             raise ValueError("the wall-corrected mobility needs the plane of 2 coordinates: plane='xy' (on the slope) or 'xz'")
         self.geometry = get_plane(self.plane or "xyz")
@@ -160,6 +234,8 @@ class WallMobility(MobilityOperator):
                 f"kernel {self.kernel.name!r} needs the slope as a wall, and plane {self.plane!r} has none "
                 "(unbounded fluid); use a free-space kernel: 'paper' or 'rpy'"
             )
+        real = np.float32 if precision == "mixed" else np.float64
+        self._radii, self._inv_radii = self.radii.astype(real), (1.0 / self.radii).astype(real)
 
     def _product(self, positions: NDArray[np.float64], forces: NDArray[np.float64]) -> NDArray[np.float64]:
         g = self.geometry
@@ -172,6 +248,12 @@ class WallMobility(MobilityOperator):
 
     def _sum(self, p: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
         """The 3D velocities, component-major (3, N), of the 3D positions and forces ``p``, ``f`` (3, N)."""
-        out = np.empty_like(p)
-        _product(p[0], p[1], p[2], self.radii, f[0], f[1], f[2], out[0], out[1], out[2])
-        return out
+        heights = np.maximum(p[2], self.radii)  # heights below the radius (a slight overlap with the slope) count as it
+        mixed = self.precision == "mixed"
+        arrays: tuple[NDArray[Any], ...] = (p, p, heights, f)  # the double sum reads no low part
+        if mixed:  # x = high + low, both float32 (mobility/direct.py)
+            high = p.astype(np.float32)
+            arrays = (high, (p - high).astype(np.float32), heights.astype(np.float32), f.astype(np.float32))
+        high, low, pair_h, pair_f = arrays
+        buf = _compiled(mixed)(high, low, pair_h, self._radii, self._inv_radii, pair_f, numba.get_num_threads())
+        return _with_self_terms(buf, heights, self.radii, f)

@@ -27,6 +27,7 @@ from ..config import ResolvedRun, RunConfig, config_from_dict
 from ..inputs import InputError, read_input
 from ..method import Method
 from ..mobility import resolved_options
+from ..mobility.kernels import WALL_KERNELS
 from .errors import RunFolderError
 from .files import CHECKPOINT, CONFIG, MANIFEST, OBSERVABLES, RUN_LOG, TRAJECTORY, atomic_write
 from .provenance import Environment, environment, fingerprint, source_hash
@@ -272,7 +273,9 @@ class Manifest(Record):
         version = data.get("format_version", 1)
         if version == 1:
             data = _from_format_1(data, source)
-        elif version != MANIFEST_VERSION:
+        elif version == MANIFEST_VERSION:
+            data = _wall_sum_in_double(data)
+        else:
             raise RunFolderError(
                 f"{source} has manifest format {version!r}, which this powdercloud (format {MANIFEST_VERSION}) "
                 "does not know; upgrade powdercloud to read it"
@@ -295,6 +298,17 @@ def _describe(exc: ValidationError) -> str:
         msg = "missing" if err["type"] == "missing" else f"{err['msg'][:1].lower()}{err['msg'][1:]} (got {err.get('input')!r})"
         parts.append(f"{where}: {msg}")
     return "; ".join(parts[:5]) + (f"; and {len(parts) - 5} more" if len(parts) > 5 else "")
+
+
+def _wall_sum_in_double(data: dict[str, Any]) -> dict[str, Any]:
+    """A wall kernel's run recorded before its sum had a precision to choose ran it in double: say so,
+    so that it continues in double (not in today's default)."""
+    resolved = data.get("resolved")
+    if not (isinstance(resolved, dict) and resolved.get("kernel") in WALL_KERNELS and isinstance(resolved.get("backend_options"), dict)):
+        return data
+    if "precision" in resolved["backend_options"] or resolved.get("backend") not in ("numba", "auto"):
+        return data
+    return {**data, "resolved": {**resolved, "backend_options": {**resolved["backend_options"], "precision": "double"}}}
 
 
 _FORMAT_1_NOTED: list[bool] = []
