@@ -15,7 +15,7 @@ import pytest
 from helpers import invoke
 
 from powdercloud.validation import checks, nearwall, references, twospheres
-from powdercloud.validation.page import LONG_RESULTS, validate
+from powdercloud.validation.page import LONG_RESULTS, WALL_PAIR_RESULTS, validate
 
 DOCS = Path(__file__).parent.parent / "docs"
 
@@ -109,7 +109,8 @@ def result(tmp_path_factory):
     the long rows redrawn."""
     out = tmp_path_factory.mktemp("docs")
     (out / LONG_RESULTS).parent.mkdir(parents=True)
-    shutil.copy(DOCS / LONG_RESULTS, out / LONG_RESULTS)
+    for kept in (LONG_RESULTS, WALL_PAIR_RESULTS):
+        shutil.copy(DOCS / kept, out / kept)
     return validate(out)
 
 
@@ -117,7 +118,7 @@ def test_every_row_passes_or_is_a_known_limit(result):
     bad = [r for r in result.rows if r.status not in (checks.PASS, checks.LIMIT)]
     assert not bad, bad
     assert all(r.note for r in result.rows if r.status == checks.LIMIT)
-    assert {f.key for f in result.families} == {"clouds", "two_spheres", "wall", "kernels"}
+    assert {f.key for f in result.families} == {"clouds", "two_spheres", "wall", "kernels", "wall-pairs"}
 
 
 def test_the_rows_say_what_rpy_gets_wrong(result):

@@ -327,7 +327,7 @@ def wall_family() -> Family:
         "& Brenner's lubrication limit near it (tests/test_validation.py). The rows of rpy-wall-lub are identity checks: "
         "its self terms are Brenner's series (coded a second time in powdercloud.validation.nearwall) and a blend of "
         "Goldman, Cox & Brenner's form with Faxén's series built to match O'Neill's result, so they show the coding, "
-        "not the physics; its pair terms are not checked here. The x^4 coefficient of Brenner's result, "
+        "not the physics; their pair terms are checked in the next family (two spheres near the wall). The x^4 coefficient of Brenner's result, "
         "-0.53, is read off the exact series at h = 40a. An RPY-level wall kernel (Swan & Brady 2007) keeps neither "
         "the lubrication nor the terms beyond (a/h)^3: near the wall it is far too mobile normal to it."
     )

@@ -13,14 +13,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import checks, plots
+from . import checks, plots, wallpairs
 from .checks import Family, Row
 from .clouds import LONG_ENSEMBLES, measure_ensembles, read_ensembles, write_ensembles
 from .references import SOURCES
 
-__all__ = ["Validation", "validate", "write_page", "LONG_RESULTS"]
+__all__ = ["Validation", "validate", "write_page", "LONG_RESULTS", "WALL_PAIR_RESULTS"]
 
 LONG_RESULTS = Path("validation") / "clouds.json"
+WALL_PAIR_RESULTS = Path("validation") / "wall_pairs.json"
+"""The multiblob references of the two spheres near the wall (:mod:`.wallpairs`), kept like the clouds' long rows."""
 """Where, under the output folder, the long rows' per-seed results are kept."""
 FIGURES = {"clouds": plots.cloud_figure, "two_spheres": plots.two_sphere_figure, "wall": plots.wall_figure}
 """The figure of each family that has one, by the family's key."""
@@ -64,8 +66,8 @@ def validate(
     fast : bool
         Only the fast checks: the long rows are left out of the page.
     recompute : bool
-        Measure the long rows again (minutes) and keep them in ``out/validation/clouds.json``; without it
-        they are read from there.
+        Measure the long rows again (minutes) and keep them in ``out/validation/clouds.json`` and
+        ``out/validation/wall_pairs.json``; without it they are read from there.
     command : str
         The command line the page names as its source.
     progress : callable, optional
@@ -74,24 +76,27 @@ def validate(
     Raises
     ------
     ValueError
-        If the long rows are asked for, not recomputed, and ``out/validation/clouds.json`` is missing;
+        If the long rows are asked for, not recomputed, and a file of them is missing;
         or if both ``fast`` and ``recompute`` are given.
     """
     if fast and recompute:
         raise ValueError("fast leaves the long rows out and recompute measures them again; ask for one of them")
     kept = out / LONG_RESULTS
-    if not (fast or recompute or kept.is_file()):
-        raise ValueError(f"no kept long results at {kept}; measure them (powdercloud validate --recompute, minutes) or leave them out (--fast)")
+    for path in (kept, out / WALL_PAIR_RESULTS):
+        if not (fast or recompute or path.is_file()):
+            raise ValueError(f"no kept long results at {path}; measure them (powdercloud validate --recompute, minutes) or leave them out (--fast)")
     say = progress or (lambda line: None)
     say("fast checks: clouds up to N = 1000, two spheres, the wall, the paper's kernel")
     families = checks.fast_families()
     if not fast:
         if recompute:
             write_ensembles(kept, measure_ensembles(LONG_ENSEMBLES, progress=say))
+            wallpairs.write_references(out / WALL_PAIR_RESULTS, wallpairs.measure_references(progress=say))
         long_rows = checks.cloud_family(read_ensembles(kept))
         families[0].rows.extend(long_rows.rows)
         for shape, points in long_rows.curves.items():
             families[0].curves[shape].extend(points)
+        families.append(wallpairs.wall_pair_family(wallpairs.read_references(out / WALL_PAIR_RESULTS)))
     say("figures")
     figures = [FIGURES[f.key](f.curves, out / "validation" / f.key) for f in families if f.key in FIGURES]
     page = write_page(out / "validation.md", families, {f.stem: f.relative_to(out) for f in figures}, command, fast)
@@ -150,11 +155,12 @@ def write_page(path: Path, families: list[Family], figures: dict[str, Path], com
         "# Validation against the literature",
         "",
         f"Written by `{command}`"
-        + (" (fast checks only: the long cloud ensembles are left out)" if fast else "")
+        + (" (fast checks only: the long cloud ensembles and the two spheres near the wall are left out)" if fast else "")
         + "; do not edit by hand (`powdercloud validate --write` writes it; without `--write` the page goes to a "
         "temporary or given folder). `powdercloud validate --fast` runs the checks that take seconds (they run in CI, "
-        "tests/test_validation.py); the long rows (clouds of 3000 to 100 000 spheres) are kept in "
-        f"[{LONG_RESULTS}]({LONG_RESULTS}) and redrawn from it; `--recompute` measures them again (minutes).",
+        "tests/test_validation.py); the long rows (clouds of 3000 to 100 000 spheres, and the multiblob references of two "
+        f"spheres near the wall) are kept in [{LONG_RESULTS}]({LONG_RESULTS}) and [{WALL_PAIR_RESULTS}]({WALL_PAIR_RESULTS}) "
+        "and redrawn from them; `--recompute` measures them again (minutes).",
         "",
         "Each row compares one number of ours (the engine's mobility operators, as runs use them, unless the row says "
         "otherwise) with a published result. Units: speeds over the Stokes speed U_s of one sphere, mobilities over "

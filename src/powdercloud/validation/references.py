@@ -43,6 +43,9 @@ SOURCES: dict[str, str] = {
     "schaffer": "E. Schäffer, S. F. Nørrelykke & J. Howard, Langmuir 23, 3654-3665 (2007), Eq. 2",
     "oneill": "M. E. O'Neill, Mathematika 11, 67-74 (1964); W. R. Dean & M. E. O'Neill, Mathematika 10, 13-24 (1963)",
     "gcb": "A. J. Goldman, R. G. Cox & H. Brenner, Chem. Eng. Sci. 22, 637-651 (1967)",
+    "multiblob": "rigid multiblob spheres above a wall (F. Balboa Usabiaga, B. Kallemov, B. Delmotte, A. P. S. Bhalla, B. E. Griffith & "
+    "A. Donev, Commun. Appl. Math. Comput. Sci. 11, 217-296 (2016)) with Blake's image system (J. R. Blake, Proc. Camb. Phil. Soc. "
+    "70, 303-310 (1971)), computed by powdercloud.validation.multiblob and extrapolated in the blob size",
     "cox": "R. G. Cox & H. Brenner, Chem. Eng. Sci. 22, 1753-1777 (1967)",
     "swan": "J. W. Swan & J. F. Brady, Phys. Fluids 19, 113306 (2007)",
     "blake": "J. R. Blake, Proc. Camb. Phil. Soc. 70, 303-310 (1971)",
