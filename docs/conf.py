@@ -46,6 +46,9 @@ exclude_patterns = [
 # Broken links fail the build: every cross-reference must resolve (powdercloud_docs turns names
 # outside the package into text), and so must every Markdown link between the pages.
 nitpicky = True
+# pydantic's and annotated-types' constraint markers, as the records' annotations show them
+# (``Annotated[float, Field(gt=0)]``): not documented objects of any inventory the site links to.
+nitpick_ignore = [("py:class", name) for name in ("Gt", "Ge", "AllowInfNan", "FieldInfo", "NoneType")]
 myst_heading_anchors = 3
 
 autodoc_default_options = {"member-order": "bysource"}
