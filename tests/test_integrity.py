@@ -104,6 +104,25 @@ def test_one_damaged_checkpoint_is_named_and_the_other_used(finished, tmp_path):
     assert "checkpoint.ckpt" in problem and "continues from the other checkpoint" in problem
 
 
+@pytest.mark.skipif(not Path("/proc/self/fd").is_dir(), reason="the path of an open folder is read from /proc")
+def test_a_folder_moved_under_a_run_is_named_where_it_is_now(finished, tmp_path):
+    """A run folder renamed while its run writes: the run stops, and the message gives the folder's new
+    path to resume (not the old one, which no longer exists); a folder moved and another made in its
+    place is still told apart."""
+    from powdercloud.runs.files import FolderIdentity
+
+    run_dir = copy(finished, tmp_path)
+    identity = FolderIdentity(run_dir)
+    moved = run_dir.with_name("elsewhere")
+    run_dir.rename(moved)
+    with pytest.raises(RunFolderError, match=f"was moved to {moved} while this run wrote it.*--resume {moved}$"):
+        identity.check()
+    run_dir.mkdir()  # another folder where it was: the run's own is still the moved one
+    with pytest.raises(RunFolderError, match=f"moved to {moved}"):
+        identity.check()
+    assert runs.open_run(moved).state == "finished"  # what is there is still a run
+
+
 def test_a_folder_replaced_under_a_run_is_never_written_into(finished, tmp_path):
     """Another run removed the folder and made it again: the status book (and with the same
     identity, the recorder's checkpoints) refuse to write into the new one."""

@@ -245,9 +245,26 @@ class FolderIdentity:
     def __init__(self, run_dir: str | os.PathLike) -> None:
         self.run_dir = Path(run_dir)
         fd = os.open(self.run_dir, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        self._fd = fd
         self._finalizer = weakref.finalize(self, os.close, fd)
         st = os.fstat(fd)
         self._id = (st.st_dev, st.st_ino)
+
+    def moved_to(self) -> Path | None:
+        """Where the held folder is now, if it was moved (renamed) rather than removed; None where it
+        is where it was, was removed, or the system does not say (the path of an open folder is read
+        from /proc, on Linux)."""
+        try:
+            now = Path(os.readlink(f"/proc/self/fd/{self._fd}"))
+        except OSError:
+            return None
+        if now.name.endswith(" (deleted)") or now == self.run_dir.resolve():
+            return None
+        try:
+            st = os.stat(now)
+        except OSError:
+            return None
+        return now if (st.st_dev, st.st_ino) == self._id else None
 
     def check(self) -> None:
         """Raise unless the folder is still the one the run began in.
@@ -263,6 +280,12 @@ class FolderIdentity:
         except FileNotFoundError:
             same = False
         if not same:
+            moved = self.moved_to()
+            if moved is not None:
+                raise RunFolderError(
+                    f"the run folder {self.run_dir} was moved to {moved} while this run wrote it; the run stopped; "
+                    f"continue it where it is now: powdercloud run --resume {moved}"
+                )
             raise RunFolderError(
                 f"the run folder {self.run_dir} was removed or replaced while this run wrote it; the run stopped so that "
                 "two runs' files do not mix; start it again (in another folder if another run now uses this one)"
