@@ -90,6 +90,9 @@ FORGERIES = {
     "radii x 100": ({"radii": lambda a: 100 * a}, "radii differ from the trajectory's diameters"),
     "step": ({"step": lambda s: s + 1}, "differ from the table's row 6"),
     "another run's id": ({"run_id": "0" * 32}, "belongs to another run"),
+    "RKC step NaN": ({"integrator": lambda d: {**d, "h": float("nan")}}, "integrator's state is not one a run reaches (its step h = nan)"),
+    "RKC step 0": ({"integrator": lambda d: {**d, "h": 0.0}}, "integrator's state is not one a run reaches (its step h = 0.0)"),
+    "RKC vector of another shape": ({"integrator": lambda d: {**d, "u": d["u"][:-1]}}, "its power-iteration vector (shape (29, 2))"),
     "N changed": ({"positions": lambda p: p[:-1], "radii": lambda a: a[:-1]}, "holds 29 particles"),
 }
 

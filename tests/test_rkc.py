@@ -5,6 +5,7 @@ the damping of perturbations, and the safety net."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -280,6 +281,30 @@ def test_the_integrators_need_only_the_protocol():
     x = rkc.advance(x0, 0.0, 2000.0)
     assert rkc.lambda_hat == pytest.approx(lam, rel=1e-12) and rkc.n_power > 0
     assert rkc.h == 100.0 and rkc.stages_for(rkc.h) >= 4 and np.abs(x).max() < 1e-3 * np.abs(x0).max()
+
+
+def test_a_state_no_run_reaches_is_refused_and_a_state_it_reaches_restores():
+    """restore takes back what state gave, and refuses a step, spectral estimate, vector or count that
+    no run produces (a forged checkpoint), naming what is wrong; the integrator keeps its own state."""
+    toy = Relaxation(12, 2, 0.2)
+    rkc = RKC(toy, dt=100.0)
+    rkc.advance(np.random.default_rng(0).uniform(-1, 1, (12, 2)), 0.0, 500.0)
+    good = rkc.state()
+    fresh = RKC(toy, dt=100.0)
+    fresh.restore(good)
+    assert fresh.h == rkc.h and fresh.lambda_hat == rkc.lambda_hat and np.array_equal(fresh.u, rkc.u)
+    for change, words in (
+        ({"h": math.nan}, "its step h = nan"),
+        ({"h": -1.0}, "its step h = -1.0"),
+        ({"lambda_hat": math.inf}, "its spectral estimate inf"),
+        ({"u": good["u"][:-1]}, "power-iteration vector (shape (11, 2))"),
+        ({"n_steps": -3}, "n_steps = -3"),
+    ):
+        other = RKC(toy, dt=100.0)
+        before = other.h
+        with pytest.raises(ValueError, match=re.escape(words)):
+            other.restore({**good, **change})
+        assert other.h == before
 
 
 def test_the_stability_intervals_of_every_stage_count_are_those_of_the_scalar_recurrence():

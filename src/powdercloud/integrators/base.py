@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from ..neighbors import VerletList
 from .dynamics import Dynamics
 
-__all__ = ["SimulationError", "StepCounters", "Integrator", "MAX_OVERLAP", "DEFAULT_SKIN"]
+__all__ = ["SimulationError", "StepCounters", "Integrator", "MAX_OVERLAP", "DEFAULT_SKIN", "state_problems"]
 
 MAX_OVERLAP = 0.5
 """Largest overlap, in units of a_p, a run tolerates before it stops (the model assumes small overlaps)."""
@@ -61,10 +61,42 @@ class StepCounters:
         return dict(self.counters())
 
     def restore(self, state: dict[str, Any]) -> None:
-        """Take back a :meth:`state`."""
+        """Take back a :meth:`state` (ValueError for one no run reaches: :func:`state_problems`)."""
+        wrong = state_problems(state)
+        if wrong:
+            raise ValueError(f"the integrator's state is not one a run reaches: {'; '.join(wrong)}")
         self.n_far = float(state.get("n_far", 0))
         self.n_steps = int(state.get("n_steps", 0))
         self.n_stages = int(state.get("n_stages", 0))
+
+
+_COUNTS = ("n_far", "n_steps", "n_stages", "n_power", "n_rejected")
+
+
+def state_problems(state: Any, shape: tuple[int, ...] | None = None) -> list[str]:
+    """What makes an integrator's :meth:`~StepCounters.state` one that no run reaches (empty if none):
+    counts that are negative or not finite, a step ``h`` that is not a positive number, a spectral
+    estimate ``lambda_hat`` below zero or not finite, a vector ``u`` that is not finite or (given the
+    positions' ``shape``) not of their shape.  A checkpoint edited into such a state would continue
+    into another run, or stop as if the flow were too fast.
+    """
+    if not isinstance(state, dict):
+        return ["it is not a record of an integrator's state"]
+
+    def number(key: str) -> float:
+        value = state[key]
+        return float(value) if isinstance(value, (int, float, np.number)) and not isinstance(value, bool) else math.nan
+
+    out = [f"{key} = {state[key]!r}" for key in _COUNTS if key in state and not (math.isfinite(number(key)) and number(key) >= 0)]
+    if "h" in state and not (math.isfinite(number("h")) and number("h") > 0):
+        out.append(f"its step h = {state['h']!r}")
+    if "lambda_hat" in state and not (math.isfinite(number("lambda_hat")) and number("lambda_hat") >= 0):
+        out.append(f"its spectral estimate {state['lambda_hat']!r}")
+    if "u" in state:
+        u = np.asarray(state["u"])
+        if u.dtype.kind not in "fi" or not np.isfinite(u).all() or (shape is not None and u.shape != tuple(shape)):
+            out.append(f"its power-iteration vector (shape {u.shape})")
+    return out
 
 
 class Integrator(StepCounters, ABC):

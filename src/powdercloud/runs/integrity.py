@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..front import front_position
+from ..integrators.base import state_problems
 from ..state import get_plane
 from .checkpoint import RunCheckpoint, read_checkpoint
 from .errors import CheckpointError, RunFolderError
@@ -172,6 +173,9 @@ def _disagreements(ckpt: RunCheckpoint, manifest: Manifest, rows: Sequence[dict[
     integrator = ckpt.simulation.get("integrator")
     if isinstance(integrator, dict) and (integrator.get("n_steps"), integrator.get("n_stages")) != (ckpt.progress.steps, ckpt.progress.stages):
         return ["its integrator's step and stage counts differ from its record of them"]
+    wrong = state_problems(integrator, ckpt.positions.shape) if integrator is not None else []
+    if wrong:
+        return [f"its integrator's state is not one a run reaches ({'; '.join(wrong)})"]
     interval, t = res.dimensionless.frame_interval, ckpt.time
     if not math.isclose(t, (frames - 1) * interval, rel_tol=_GRID, abs_tol=_GRID * interval) or ckpt.progress.front_time != t:
         return [f"its time {t:.6g} is not that of its frame {frames - 1} ({(frames - 1) * interval:.6g}, in mu a_p / k_n)"]
