@@ -60,9 +60,13 @@ class StepCounters:
         """Everything besides the positions a continuation needs (checkpoints)."""
         return dict(self.counters())
 
+    def _vector_shape(self) -> tuple[int, ...] | None:
+        """The shape a state's vector ``u`` must have (None: the stepper keeps none)."""
+        return None
+
     def restore(self, state: dict[str, Any]) -> None:
         """Take back a :meth:`state` (ValueError for one no run reaches: :func:`state_problems`)."""
-        wrong = state_problems(state)
+        wrong = state_problems(state, self._vector_shape())
         if wrong:
             raise ValueError(f"the integrator's state is not one a run reaches: {'; '.join(wrong)}")
         self.n_far = float(state.get("n_far", 0))

@@ -73,7 +73,7 @@ from numpy.typing import NDArray
 
 from ..neighbors import pair_distances2
 from ..state import get_plane
-from .base import MAX_OVERLAP, Integrator, SimulationError, state_problems
+from .base import MAX_OVERLAP, Integrator, SimulationError
 from .dynamics import Dynamics
 from .euler import ExplicitEuler
 
@@ -441,11 +441,11 @@ class RKC(Integrator):
     def state(self) -> dict:
         return {**super().state(), "h": self.h, "lambda_hat": self.lambda_hat, "u": self.u.copy()}
 
+    def _vector_shape(self) -> tuple[int, ...]:
+        return self.u.shape
+
     def restore(self, state: dict) -> None:
-        wrong = state_problems(state, self.u.shape)
-        if wrong:  # the counts are checked by the base class; these are the RKC's own
-            raise ValueError(f"the RKC state is not one a run reaches: {'; '.join(wrong)}")
-        super().restore(state)
+        super().restore(state)  # checks the whole state (step, estimate, vector, counts) before taking any of it
         self.n_power = int(state["n_power"])
         self.n_rejected = int(state["n_rejected"])
         self.h = float(state["h"])
