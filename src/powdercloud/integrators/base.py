@@ -65,7 +65,7 @@ class StepCounters:
         return None
 
     def restore(self, state: dict[str, Any]) -> None:
-        """Take back a :meth:`state` (ValueError for one no run reaches: :func:`state_problems`)."""
+        """Take back a :meth:`state` (ValueError for one no run reaches: ``state_problems``)."""
         wrong = state_problems(state, self._vector_shape())
         if wrong:
             raise ValueError(f"the integrator's state is not one a run reaches: {'; '.join(wrong)}")
