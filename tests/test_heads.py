@@ -328,3 +328,18 @@ def test_the_grid_equals_each_setting_alone():
         )
         assert np.array_equal(det.labels, alone.labels) and det.rejected == alone.rejected
     assert len({heads.find_heads_grid(pos, [s])[0].n_heads for s in settings}) > 1  # the settings do change the heads
+
+
+def test_components_equal_scipys_labels():
+    """The union–find numbering is scipy's (a second implementation): each component numbered by its
+    lowest node, on random graphs with repeated edges, self-loops and isolated nodes."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(0)
+    assert len(heads.aggregation_parts(0, np.zeros((0, 2), dtype=np.int64))) == 0
+    for _ in range(200):
+        n = int(rng.integers(1, 200))
+        pairs = rng.integers(0, n, size=(int(rng.integers(0, 2 * n)), 2))
+        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        np.testing.assert_array_equal(heads.aggregation_parts(n, pairs), connected_components(graph, directed=False)[1])

@@ -46,10 +46,9 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .graph import components, group_components
 from .headshape import PROFILE_BIN, HeadShape, as_index, bins, head_shape, head_shapes, plane_positions
 
 __all__ = [
@@ -140,16 +139,9 @@ def density_indices(
     return n, _sum_over_neighbours(n, pairs, include_self), pairs
 
 
-def _components(n_particles: int, pairs: NDArray[np.int64]) -> NDArray[np.int64]:
-    if n_particles == 0:
-        return np.zeros(0, dtype=np.int64)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_particles, n_particles))
-    return connected_components(graph, directed=False)[1].astype(np.int64)
-
-
 def aggregation_parts(n_particles: int, pairs: ArrayLike) -> NDArray[np.int64]:
     """Label of the aggregation part (connected component of the neighbour graph) of each particle."""
-    return _components(int(n_particles), np.asarray(pairs, dtype=np.int64).reshape(-1, 2))
+    return components(int(n_particles), np.asarray(pairs, dtype=np.int64).reshape(-1, 2))
 
 
 def relative_criterion(values: ArrayLike, labels: ArrayLike, fraction: float = HEAD_FRACTION) -> NDArray[np.bool_]:
@@ -163,21 +155,6 @@ def relative_criterion(values: ArrayLike, labels: ArrayLike, fraction: float = H
     vmax = np.full(lab.max() + 1, -np.inf)
     np.maximum.at(vmax, lab, v)
     return v > fraction * vmax[lab]
-
-
-def group_components(mask: ArrayLike, pairs: ArrayLike) -> NDArray[np.int64]:
-    """Connected components of the graph restricted to ``mask``; -1 outside the mask, else 0, 1, ..."""
-    m = np.asarray(mask, dtype=bool)
-    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    idx = np.flatnonzero(m)
-    out = np.full(len(m), -1, dtype=np.int64)
-    if len(idx) == 0:
-        return out
-    local = np.full(len(m), -1, dtype=np.int64)
-    local[idx] = np.arange(len(idx))
-    keep = m[pairs[:, 0]] & m[pairs[:, 1]]
-    out[idx] = _components(len(idx), local[pairs[keep]])
-    return out
 
 
 def merge_close_groups(positions: ArrayLike, groups: ArrayLike, parts: ArrayLike, distance: float = MERGE_DISTANCE) -> NDArray[np.int64]:
@@ -204,7 +181,7 @@ def merge_close_groups(positions: ArrayLike, groups: ArrayLike, parts: ArrayLike
             links = np.zeros((0, 2), dtype=np.int64)
     else:
         links = np.zeros((0, 2), dtype=np.int64)
-    joined = _components(n_groups, links.astype(np.int64))
+    joined = components(n_groups, links.astype(np.int64))
     _, relabel = np.unique(joined, return_inverse=True)
     out[idx] = relabel[g[idx]]
     return out
@@ -470,7 +447,7 @@ def find_heads_grid(
         if s.aggregation not in ("parts", "flow"):
             raise ValueError(f"unknown aggregation {s.aggregation!r}; expected 'parts' or 'flow'")
     pairs = neighbour_pairs(pos, cutoff)
-    parts = _components(len(pos), pairs)
+    parts = components(len(pos), pairs)
     part_size = np.bincount(parts, minlength=parts.max() + 1 if len(parts) else 0)
     indices: dict[bool, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
     criteria: dict[tuple, tuple[NDArray[np.bool_], NDArray[np.int64]]] = {}

@@ -343,33 +343,51 @@ def head_size(shape: heads.HeadShape, radii: NDArray, readings: Readings = DEFAU
     return shape.w_h + radii[t.left] + radii[t.right], shape.l_h + radii[t.outer] + radii[t.inner]
 
 
+def _largest_shape(pos: NDArray[np.float64], det: heads.HeadDetection, known: dict[bytes, heads.HeadShape]) -> heads.HeadShape | None:
+    """The shape of the head of most particles (the first such in the heads' order), or None: sized
+    alone, which gives the same numbers as sizing every head (each head's targets are its own), and
+    once per set of particles (``known``: the shapes of this frame's heads by their members)."""
+    if det.n_heads == 0:
+        return None
+    members = np.flatnonzero(det.labels == int(np.argmax(np.bincount(det.labels[det.labels >= 0], minlength=det.n_heads))))
+    key = members.tobytes()
+    if key not in known:
+        known[key] = heads.head_shape(pos, members)
+    return known[key]
+
+
 def _head_measures(frames: FrameSet, sample_frames: NDArray[np.int64], keys: Sequence[Readings]) -> dict:
     """(HeadSeries, FinalHeads) per ``only(HEAD_KEYS)`` key: the heads found once per head setting
-    and frame, their sizes once per head."""
+    and frame; at the sample frames only the largest head sized, at the last frame every head, once
+    per distinct set of heads."""
     radii = frames.radii
     keys = list(dict.fromkeys(keys))
     detections = list(dict.fromkeys(k.only(HEAD_OPTIONS) for k in keys))
     settings = [head_settings(r) for r in detections]
     last = max(frames.positions)
-    found = {}  # (frame, detection) -> (HeadDetection, shapes)
+    found = {}  # (frame, detection) -> (HeadDetection, the largest head's shape)
     for k in dict.fromkeys([*sample_frames.tolist(), last]):
         pos = frames.positions[k]
+        known: dict[bytes, heads.HeadShape] = {}
         for r, det in zip(detections, heads.find_heads_grid(pos, settings)):
-            found[k, r] = (det, heads.measure_heads(pos, det))
+            found[k, r] = (det, _largest_shape(pos, det, known))
+    every: dict[bytes, list[heads.HeadShape]] = {}  # the last frame's labels -> its heads' shapes
     out = {}
     for key in keys:
         r = key.only(HEAD_OPTIONS)
         rows: dict[str, list] = {"count": [], "n_head_particles": [], "w_h": [], "l_h": [], "aspect": []}
         for k in sample_frames.tolist():
-            det, shapes = found[k, r]
-            main = max(shapes, key=lambda s: s.n_particles) if shapes else None
+            det, main = found[k, r]
             w, l_ = head_size(main, radii, key) if main else (np.nan, np.nan)
             for name, value in zip(rows, (det.n_heads, det.n_head_particles, w, l_, w / l_ if l_ > 0 else np.nan)):
                 rows[name].append(value)
-        det, shapes = found[last, r]
-        sized = [head_size(s, radii, key) for s in shapes]
+        det = found[last, r][0]
+        label_key = det.labels.tobytes()
+        if label_key not in every:
+            every[label_key] = heads.measure_heads(frames.positions[last], det)
+        sized = [head_size(s, radii, key) for s in every[label_key]]
         final = FinalHeads(
-            det.n_heads, _array([w for w, _ in sized]), _array([l_ for _, l_ in sized]), _array([s.n_particles for s in shapes], np.int64)
+            det.n_heads, _array([w for w, _ in sized]), _array([l_ for _, l_ in sized]), _array([s.n_particles for s in every[label_key]], np.int64)
         )
         out[key] = (HeadSeries(**{k: _array(v, np.int64 if k in HeadSeries.INTS else np.float64) for k, v in rows.items()}), final)
     return out

@@ -25,8 +25,11 @@ import json
 import logging
 import multiprocessing
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
+
+from threadpoolctl import threadpool_limits
 
 from .. import __version__
 from ..analysis import angle, front, heads, readings, replicas, series
@@ -37,7 +40,7 @@ from ..runs.files import atomic_write
 from .cases import Case, measure_summary
 from .summary import RunSummary, load_summary
 
-__all__ = ["CACHE_FORMAT", "default_cache", "code_digest", "measure_cases"]
+__all__ = ["CACHE_FORMAT", "default_cache", "code_digest", "measure_cases", "ONE_BLAS_THREAD", "one_blas_thread", "worker_pool"]
 
 log = logging.getLogger("powdercloud")
 
@@ -60,6 +63,36 @@ def code_digest() -> str:
     for module in _MODULES:
         h.update(inspect.getsource(module).encode())
     return h.hexdigest()
+
+
+ONE_BLAS_THREAD = {"limits": 1, "user_api": "blas"}
+"""The report's limit on BLAS (:func:`threadpoolctl.threadpool_limits`' arguments): one thread per
+process.  The report's processes take a core each and its products are small, so BLAS's own threads
+only contend for the cores (with them, the pooled widths' rule took 10x longer on a busy machine:
+docs/performance.md).  No product's value depends on it."""
+
+
+def one_blas_thread() -> threadpool_limits:
+    """Limit this process's BLAS to :data:`ONE_BLAS_THREAD` (until the returned object's
+    ``restore_original_limits``; also a context manager)."""
+    return threadpool_limits(**ONE_BLAS_THREAD)
+
+
+def _start_worker(initializer: Callable[..., object] | None, initargs: tuple) -> None:
+    one_blas_thread()
+    if initializer is not None:
+        initializer(*initargs)
+
+
+@contextmanager
+def worker_pool(
+    workers: int, initializer: Callable[..., object] | None = None, initargs: tuple = ()
+) -> Iterator[concurrent.futures.ProcessPoolExecutor]:
+    """``workers`` spawned processes (no fork of a process that may hold threads), each limited to
+    one BLAS thread (:func:`one_blas_thread`) and started with ``initializer(*initargs)``."""
+    context = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker, initargs=(initializer, initargs)) as pool:
+        yield pool
 
 
 def _grid_text(grid: Sequence[Readings]) -> str:
@@ -134,11 +167,11 @@ def measure_cases(
 
     n_workers = min(workers or os.cpu_count() or 1, len(todo))
     if n_workers <= 1:
-        for item in track(todo, "measuring summaries", enabled=progress):
-            keep(item, measure_summary(item[0].summaries[item[1]], item[2]).to_dict())
+        with one_blas_thread():
+            for item in track(todo, "measuring summaries", enabled=progress):
+                keep(item, measure_summary(item[0].summaries[item[1]], item[2]).to_dict())
         return
-    context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads
-    with concurrent.futures.ProcessPoolExecutor(n_workers, mp_context=context) as pool:
+    with worker_pool(n_workers) as pool:
         futures = {pool.submit(_measure_file, str(item[0].summaries[item[1]].path), [r.changed() for r in item[2]]): item for item in todo}
         for future in track(concurrent.futures.as_completed(futures), "measuring summaries", total=len(futures), enabled=progress):
             keep(futures[future], future.result())

@@ -18,7 +18,6 @@ import hashlib
 import inspect
 import json
 import logging
-import multiprocessing
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +28,7 @@ from ..analysis.readings import DEFAULT, Readings
 from ..progress import track
 from ..runs.files import atomic_write
 from . import claims
-from .cache import code_digest, default_cache, measure_cases
+from .cache import code_digest, default_cache, measure_cases, one_blas_thread, worker_pool
 from .cases import Case, group_cases
 from .claims import CLAIMS, Claim, evaluate, grid_of
 from .outcomes import Row
@@ -86,13 +85,23 @@ Task = tuple[str, str, str]
 """(claim key, case name, set name)."""
 
 
-def _tasks_in_worker(paths: dict[str, list[str]], tasks: list[Task], discovery: int, base: dict[str, Any], cache: str) -> list[dict]:
-    """In a worker: the summaries read, measured from the cache, and ``tasks`` evaluated (rows as dicts)."""
+_WORKER: dict[str, Any] = {}
+"""In a worker of :func:`evaluate_all`: the measured cases, the base readings and the discovery size."""
+
+
+def _load_worker(paths: dict[str, list[str]], discovery: int, base: dict[str, Any], cache: str) -> None:
+    """A worker's start: the summaries read and measured from the cache, once for all its rows."""
     readings = Readings.from_mapping(base)
     cases = group_cases([load_summary(p) for case in paths.values() for p in case])
     measure_cases(list(cases.values()), {s: grid_of(s, readings) for s in {c.setup for c in cases.values()}}, cache=cache, workers=1)
+    _WORKER.update(cases=cases, readings=readings, discovery=discovery)
+
+
+def _task_in_worker(task: Task) -> dict:
+    """In a worker: one row evaluated (as a dict)."""
+    claim, case, part = task
     by_key = {c.key: c for c in CLAIMS}
-    return [evaluate(by_key[claim], split(cases[case], discovery)[part], readings).to_dict() for claim, case, part in tasks]
+    return evaluate(by_key[claim], split(_WORKER["cases"][case], _WORKER["discovery"])[part], _WORKER["readings"]).to_dict()
 
 
 def _cost(task: Task, cases: dict[str, Case]) -> float:
@@ -146,22 +155,17 @@ def evaluate_all(
     results: list[tuple[Task, Row]] = []
     if n_workers <= 1:
         by_key = {c.key: c for c in CLAIMS}
-        for task, _ in track(todo, "evaluating the claims", enabled=progress):
-            claim_key, case_name, set_name = task
-            results.append((task, evaluate(by_key[claim_key], split(cases[case_name], discovery)[set_name], readings)))
+        with one_blas_thread():
+            for task, _ in track(todo, "evaluating the claims", enabled=progress):
+                claim_key, case_name, set_name = task
+                results.append((task, evaluate(by_key[claim_key], split(cases[case_name], discovery)[set_name], readings)))
     else:
-        shares: list[list[Task]] = [[] for _ in range(n_workers)]
-        loads = [0.0] * n_workers
-        for task, _ in sorted(todo, key=lambda t: -_cost(t[0], cases)):  # the largest first, each to the least loaded worker
-            k = loads.index(min(loads))
-            shares[k].append(task)
-            loads[k] += _cost(task, cases)
         paths = {name: [str(s.path) for s in c.summaries] for name, c in cases.items() if c.paper}
-        context = multiprocessing.get_context("spawn")
-        with concurrent.futures.ProcessPoolExecutor(n_workers, mp_context=context) as pool:
-            futures = {pool.submit(_tasks_in_worker, paths, share, discovery, readings.changed(), str(root)): share for share in shares if share}
+        with worker_pool(n_workers, _load_worker, (paths, discovery, readings.changed(), str(root))) as pool:
+            # the largest first, each to the next free worker
+            futures = {pool.submit(_task_in_worker, task): task for task, _ in sorted(todo, key=lambda t: -_cost(t[0], cases))}
             for future in track(concurrent.futures.as_completed(futures), "evaluating the claims", total=len(futures), enabled=progress):
-                results.extend(zip(futures[future], (Row.from_dict(r) for r in future.result())))
+                results.append((futures[future], Row.from_dict(future.result())))
     files = dict(todo)
     for task, row in results:
         out[task[2]][row.key] = row

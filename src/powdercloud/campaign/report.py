@@ -32,6 +32,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import facts
 from ..analysis import verdicts as V
@@ -43,7 +44,7 @@ from ..figures.runs import CAPTIONS, draw_analysis
 from ..integrators import DEFAULT_INTEGRATOR
 from ..runs.files import atomic_write
 from ..runs.manifest import Environment
-from .cache import measure_cases
+from .cache import ONE_BLAS_THREAD, measure_cases
 from .cases import Case, group_cases
 from .checks import Check, checks
 from .claims import grid_of
@@ -340,6 +341,7 @@ def _twins(cases: dict[str, Case], other: Case) -> Case | None:
     return next((c for c in cases.values() if c.paper and (c.setup, c.a_p_mm) == (other.setup, other.a_p_mm)), None)
 
 
+@threadpool_limits.wrap(**ONE_BLAS_THREAD)
 def write_report(
     summaries: Sequence[RunSummary],
     report_dir: str | os.PathLike,
