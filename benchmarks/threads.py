@@ -1,19 +1,31 @@
-"""One far-field product with one numba thread against two, side by side, by N.
+"""One far-field product, and a whole default run, with one numba thread against two, by N.
 
-    python benchmarks/threads.py                 # N = 100 ... 5000, a 3D sphere, the paper kernel
+    python benchmarks/threads.py                 # products: N = 100 ... 5000, a 3D sphere, the paper kernel
     python benchmarks/threads.py --n 300 2000
+    python benchmarks/threads.py --runs          # whole runs: the 5 mm circle to 1 ms, N = 500 ... 4000
+    python benchmarks/threads.py --runs --n 2000 --repeat 3
 
-Median of 30 products per thread count after one untimed call. Run it on an idle machine: on cores
-that another process already uses, the second thread is a loss (docs/performance.md), and this
-benchmark then measures that instead.
+Products: the median of 30 per thread count after one untimed call.  Runs: each in a fresh process
+with that many numba threads, after a run of the same N to 0.02 ms that compiles everything; the
+table gives the wall time, the far-field evaluations (``n_far``, the spectral estimate's subset
+products as fractions), one product on the run's last configuration with the same threads (best of
+20) and the ratio ``wall / (n_far × t_product)``: how much of the run is not the products (with
+``--repeat R``, the medians and the ratio's range).  Run it on an idle machine: on cores that
+another process already uses, the second thread is a loss (docs/performance.md), and this benchmark
+then measures that instead.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -34,10 +46,78 @@ def product_time(op, positions: np.ndarray, forces: np.ndarray, threads: int, re
     return float(np.median(times))
 
 
+RUN = r"""
+import json, sys, time
+import numba
+import numpy as np
+from powdercloud import runs
+from powdercloud.mobility import make_mobility
+threads, n, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+numba.set_num_threads(threads)
+case = {"setup.n": n, "physics.a_p_mm": 5.0}
+runs.start("circle", out + "-warm", overrides={**case, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01})
+t0 = time.perf_counter()
+run = runs.start("circle", out, overrides={**case, "run.t_end_ms": 1.0, "run.frame_interval_ms": 0.05})
+wall = time.perf_counter() - t0
+traj = run.trajectory()
+pos, radii = traj.frames[-1].positions, traj.config.radii
+op = make_mobility(radii, pos.shape[1], "paper", "auto", plane=traj.config.plane)
+forces = np.random.default_rng(0).normal(size=pos.shape)
+best = np.inf
+for _ in range(20):
+    t1 = time.perf_counter()
+    op.apply(pos, forces)
+    best = min(best, time.perf_counter() - t1)
+print(json.dumps({"wall": wall, "n_far": float(run.observables()["n_far"][-1]), "t_product": best}))
+"""
+
+
+def whole_run(threads: int, n: int, tmp: Path) -> dict:
+    """One run of the 5 mm circle to 1 ms in a fresh process with ``threads`` numba threads."""
+    env = {**os.environ, "NUMBA_NUM_THREADS": str(threads), "OMP_NUM_THREADS": "1"}
+    done = subprocess.run(
+        [sys.executable, "-c", RUN, str(threads), str(n), str(tmp / f"run-{threads}-{n}-{time.monotonic_ns()}")],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        raise SystemExit(f"a run failed:\n{done.stderr[-2000:]}")
+    r = json.loads(done.stdout.strip().splitlines()[-1])
+    return {**r, "ratio": r["wall"] / (r["n_far"] * r["t_product"])}
+
+
+def runs_table(sizes: list[int], repeat: int) -> None:
+    most = min(2, os.cpu_count() or 1)
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; circle 5 mm to 1 ms, default method, mixed precision")
+    print()
+    print("| N | threads | wall [s] | evaluations | product [ms] | wall / evaluations | run speed-up |")
+    print("|---|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            walls = {}
+            for threads in sorted({1, most}):
+                tries = [whole_run(threads, n, Path(tmp)) for _ in range(repeat)]
+                med = {k: float(np.median([t[k] for t in tries])) for k in tries[0]}
+                spread = f" ({min(t['ratio'] for t in tries):.2f}–{max(t['ratio'] for t in tries):.2f})" if repeat > 1 else ""
+                walls[threads] = med["wall"]
+                speed = f"{walls[1] / med['wall']:.2f}x" if threads > 1 else ""
+                print(
+                    f"| {n} | {threads} | {med['wall']:.2f} | {med['n_far']:.0f} | {1e3 * med['t_product']:.3f} | {med['ratio']:.2f}{spread} | {speed} |",
+                    flush=True,
+                )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, nargs="*", default=[100, 300, 1000, 2000, 5000])
+    ap.add_argument("--n", type=int, nargs="*", default=None, help="sizes (default 100 ... 5000 products, 500 ... 4000 runs)")
+    ap.add_argument("--runs", action="store_true", help="whole runs instead of single products")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per size and thread count (medians printed)")
     args = ap.parse_args()
+    if args.runs:
+        runs_table(args.n or [500, 1000, 2000, 4000], max(1, args.repeat))
+        return
+    args.n = args.n or [100, 300, 1000, 2000, 5000]
     most = min(2, numba.config.NUMBA_NUM_THREADS)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; paper kernel, mixed precision, 3D sphere")
     print()
