@@ -47,7 +47,8 @@ runs.start(setup, out + "-warm", overrides={"setup.n": 60, "physics.a_p_mm": a_p
 t0 = time.perf_counter()
 run = runs.start(setup, out, overrides={"setup.n": n, "physics.a_p_mm": a_p})
 wall = time.perf_counter() - t0
-n_far = float(run.observables()["n_far"][-1])
+"""
+LAST_PRODUCT = r"""
 traj = run.trajectory()
 pos, radii = traj.frames[-1].positions, traj.config.radii
 op = make_mobility(radii, pos.shape[1], "paper", "auto", plane=traj.config.plane)
@@ -57,14 +58,16 @@ for _ in range(20):
     t1 = time.perf_counter()
     op.apply(pos, forces)
     best = min(best, time.perf_counter() - t1)
-print(json.dumps({"wall": wall, "n_far": n_far, "t_product": best}))
+print(json.dumps({"wall": wall, "n_far": float(run.observables()["n_far"][-1]), "t_product": best}))
 """
+"""The end of a timing child: one product on the run ``run``'s last configuration (best of 20), and the
+child's result as a JSON line (``wall`` set before it)."""
 
 
 def side(src: Path, case: str, n: int, core: int, out: Path) -> subprocess.Popen:
     setup, a_p = case.split(":")
     env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-    cmd = ["taskset", "-c", str(core), sys.executable, "-c", CHILD, setup, a_p, str(n), str(out)]
+    cmd = ["taskset", "-c", str(core), sys.executable, "-c", CHILD + LAST_PRODUCT, setup, a_p, str(n), str(out)]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=out.parent)
 
 

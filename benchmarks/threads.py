@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from run_cost import LAST_PRODUCT  # benchmarks/ is the script's folder
 
 from powdercloud import setups
 from powdercloud.mobility import make_mobility
@@ -46,7 +47,8 @@ def product_time(op, positions: np.ndarray, forces: np.ndarray, threads: int, re
     return float(np.median(times))
 
 
-RUN = r"""
+RUN = (
+    r"""
 import json, sys, time
 import numba
 import numpy as np
@@ -59,17 +61,9 @@ runs.start("circle", out + "-warm", overrides={**case, "run.t_end_ms": 0.02, "ru
 t0 = time.perf_counter()
 run = runs.start("circle", out, overrides={**case, "run.t_end_ms": 1.0, "run.frame_interval_ms": 0.05})
 wall = time.perf_counter() - t0
-traj = run.trajectory()
-pos, radii = traj.frames[-1].positions, traj.config.radii
-op = make_mobility(radii, pos.shape[1], "paper", "auto", plane=traj.config.plane)
-forces = np.random.default_rng(0).normal(size=pos.shape)
-best = np.inf
-for _ in range(20):
-    t1 = time.perf_counter()
-    op.apply(pos, forces)
-    best = min(best, time.perf_counter() - t1)
-print(json.dumps({"wall": wall, "n_far": float(run.observables()["n_far"][-1]), "t_product": best}))
 """
+    + LAST_PRODUCT
+)
 
 
 def whole_run(threads: int, n: int, tmp: Path) -> dict:
