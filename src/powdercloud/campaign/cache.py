@@ -66,7 +66,7 @@ def code_digest() -> str:
 
 
 ONE_BLAS_THREAD = {"limits": 1, "user_api": "blas"}
-"""The report's limit on BLAS (:func:`threadpoolctl.threadpool_limits`' arguments): one thread per
+"""The report's limit on BLAS (the arguments of ``threadpoolctl.threadpool_limits``): one thread per
 process.  The report's processes take a core each and its products are small, so BLAS's own threads
 only contend for the cores (with them, the pooled widths' rule took 10x longer on a busy machine:
 docs/performance.md).  No product's value depends on it."""
