@@ -32,7 +32,7 @@ from pathlib import Path
 from threadpoolctl import threadpool_limits
 
 from .. import __version__
-from ..analysis import angle, front, heads, readings, replicas, series
+from ..analysis import angle, front, graph, heads, headshape, readings, replicas, series
 from ..analysis.readings import Readings
 from ..analysis.series import RunMeasurements
 from ..progress import track
@@ -46,7 +46,7 @@ log = logging.getLogger("powdercloud")
 
 CACHE_FORMAT = 1
 """The format of a cache file."""
-_MODULES = (heads, angle, front, readings, replicas, series)
+_MODULES = (heads, headshape, graph, angle, front, readings, replicas, series)
 """The modules whose code makes the measurements (their source keys the cache)."""
 
 
