@@ -44,7 +44,7 @@ def _component_labels(n: int, a: NDArray[np.int64], b: NDArray[np.int64]) -> NDA
     return labels
 
 
-def components(n_particles: int, pairs: NDArray[np.int64]) -> NDArray[np.int64]:
+def components(n_particles: int, pairs: ArrayLike) -> NDArray[np.int64]:
     """The connected component of each of ``n_particles`` nodes joined by ``pairs`` (P, 2), numbered
     0, 1, ... in the order of each component's lowest node (as scipy's ``connected_components``), by
     union–find."""

@@ -141,7 +141,7 @@ def density_indices(
 
 def aggregation_parts(n_particles: int, pairs: ArrayLike) -> NDArray[np.int64]:
     """Label of the aggregation part (connected component of the neighbour graph) of each particle."""
-    return components(int(n_particles), np.asarray(pairs, dtype=np.int64).reshape(-1, 2))
+    return components(int(n_particles), pairs)
 
 
 def relative_criterion(values: ArrayLike, labels: ArrayLike, fraction: float = HEAD_FRACTION) -> NDArray[np.bool_]:

@@ -97,11 +97,15 @@ def _load_worker(paths: dict[str, list[str]], discovery: int, base: dict[str, An
     _WORKER.update(cases=cases, readings=readings, discovery=discovery)
 
 
+def _evaluate_task(task: Task, cases: dict[str, Case], discovery: int, readings: Readings) -> Row:
+    """One row: the task's claim on its case's replica set."""
+    claim, case, part = task
+    return evaluate(next(c for c in CLAIMS if c.key == claim), split(cases[case], discovery)[part], readings)
+
+
 def _task_in_worker(task: Task) -> dict:
     """In a worker: one row evaluated (as a dict)."""
-    claim, case, part = task
-    by_key = {c.key: c for c in CLAIMS}
-    return evaluate(by_key[claim], split(_WORKER["cases"][case], _WORKER["discovery"])[part], _WORKER["readings"]).to_dict()
+    return _evaluate_task(task, _WORKER["cases"], _WORKER["discovery"], _WORKER["readings"]).to_dict()
 
 
 def _cost(task: Task, cases: dict[str, Case]) -> float:
@@ -154,11 +158,9 @@ def evaluate_all(
     n_workers = min(workers or os.cpu_count() or 1, len(todo))
     results: list[tuple[Task, Row]] = []
     if n_workers <= 1:
-        by_key = {c.key: c for c in CLAIMS}
         with one_blas_thread():
             for task, _ in track(todo, "evaluating the claims", enabled=progress):
-                claim_key, case_name, set_name = task
-                results.append((task, evaluate(by_key[claim_key], split(cases[case_name], discovery)[set_name], readings)))
+                results.append((task, _evaluate_task(task, cases, discovery, readings)))
     else:
         paths = {name: [str(s.path) for s in c.summaries] for name, c in cases.items() if c.paper}
         with worker_pool(n_workers, _load_worker, (paths, discovery, readings.changed(), str(root))) as pool:
