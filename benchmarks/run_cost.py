@@ -58,10 +58,11 @@ for _ in range(20):
     t1 = time.perf_counter()
     op.apply(pos, forces)
     best = min(best, time.perf_counter() - t1)
-print(json.dumps({"wall": wall, "n_far": float(run.observables()["n_far"][-1]), "t_product": best}))
+print(json.dumps({"wall": wall, "n_far": float(run.observables()["n_far"][-1]), "t_product": best, **globals().get("extra", {})}))
 """
 """The end of a timing child: one product on the run ``run``'s last configuration (best of 20), and the
-child's result as a JSON line (``wall`` set before it)."""
+child's result as a JSON line (``wall`` set before it, and the entries of a dict ``extra`` if the child
+made one)."""
 
 
 def side(src: Path, case: str, n: int, core: int, out: Path) -> subprocess.Popen:

@@ -9,8 +9,10 @@ Products: the median of 30 per thread count after one untimed call.  Runs: each 
 with that many numba threads, after a run of the same N to 0.02 ms that compiles everything; the
 table gives the wall time, the far-field evaluations (``n_far``, the spectral estimate's subset
 products as fractions), one product on the run's last configuration with the same threads (best of
-20) and the ratio ``wall / (n_far × t_product)``: how much of the run is not the products (with
-``--repeat R``, the medians and the ratio's range).  Run it on an idle machine: on cores that
+20) and the ratio ``wall / (n_far × t_product)``: how much of the run is not the products; and
+the ratio of the wall time to the time the run spent inside its products, timed as they ran (the
+same question asked in the same seconds, so a machine that slows down for a while slows both; with
+``--repeat R``, the medians and the ratios' ranges).  Run it on an idle machine: on cores that
 another process already uses, the second thread is a loss (docs/performance.md), and this benchmark
 then measures that instead.
 """
@@ -58,9 +60,20 @@ threads, n, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 numba.set_num_threads(threads)
 case = {"setup.n": n, "physics.a_p_mm": 5.0}
 runs.start("circle", out + "-warm", overrides={**case, "run.t_end_ms": 0.02, "run.frame_interval_ms": 0.01})
+from powdercloud.mobility.base import MobilityOperator
+plain, spent = MobilityOperator.apply, [0.0]
+def timed(self, positions, forces):  # the time inside the run's products, measured as they run
+    t1 = time.perf_counter()
+    try:
+        return plain(self, positions, forces)
+    finally:
+        spent[0] += time.perf_counter() - t1
+MobilityOperator.apply = timed
 t0 = time.perf_counter()
 run = runs.start("circle", out, overrides={**case, "run.t_end_ms": 1.0, "run.frame_interval_ms": 0.05})
 wall = time.perf_counter() - t0
+MobilityOperator.apply = plain
+extra = {"in_products": spent[0]}
 """
     + LAST_PRODUCT
 )
@@ -78,15 +91,15 @@ def whole_run(threads: int, n: int, tmp: Path) -> dict:
     if done.returncode != 0:
         raise SystemExit(f"a run failed:\n{done.stderr[-2000:]}")
     r = json.loads(done.stdout.strip().splitlines()[-1])
-    return {**r, "ratio": r["wall"] / (r["n_far"] * r["t_product"])}
+    return {**r, "ratio": r["wall"] / (r["n_far"] * r["t_product"]), "in_run": r["wall"] / r["in_products"]}
 
 
 def runs_table(sizes: list[int], repeat: int) -> None:
     most = min(2, os.cpu_count() or 1)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; circle 5 mm to 1 ms, default method, mixed precision")
     print()
-    print("| N | threads | wall [s] | evaluations | product [ms] | wall / evaluations | run speed-up |")
-    print("|---|---|---|---|---|---|---|")
+    print("| N | threads | wall [s] | evaluations | product [ms] | wall / evaluations | wall / its products | run speed-up |")
+    print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             walls = {}
@@ -94,10 +107,12 @@ def runs_table(sizes: list[int], repeat: int) -> None:
                 tries = [whole_run(threads, n, Path(tmp)) for _ in range(repeat)]
                 med = {k: float(np.median([t[k] for t in tries])) for k in tries[0]}
                 spread = f" ({min(t['ratio'] for t in tries):.2f}–{max(t['ratio'] for t in tries):.2f})" if repeat > 1 else ""
+                spread_in = f" ({min(t['in_run'] for t in tries):.2f}–{max(t['in_run'] for t in tries):.2f})" if repeat > 1 else ""
                 walls[threads] = med["wall"]
                 speed = f"{walls[1] / med['wall']:.2f}x" if threads > 1 else ""
                 print(
-                    f"| {n} | {threads} | {med['wall']:.2f} | {med['n_far']:.0f} | {1e3 * med['t_product']:.3f} | {med['ratio']:.2f}{spread} | {speed} |",
+                    f"| {n} | {threads} | {med['wall']:.2f} | {med['n_far']:.0f} | {1e3 * med['t_product']:.3f} | {med['ratio']:.2f}{spread} "
+                    f"| {med['in_run']:.2f}{spread_in} | {speed} |",
                     flush=True,
                 )
 

@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .external import ExternalForces, Force
-from .forces import contact_forces, contact_hessian_product, gravity_forces, in_contact
+from .forces import contact_forces, contact_hessian_product, gravity_forces, in_contact, max_overlap
+from .integrators.fused import rows_at
 from .method import Method
 from .mobility import MobilityOperator, make_mobility
 from .neighbors import pairs_within
@@ -109,7 +110,7 @@ class Model:
 
     def max_overlap(self, positions: NDArray[np.float64], pairs: NDArray[np.int64]) -> float:
         """Largest overlap at ``positions``, between particles or with the slope [a_p]."""
-        return contact_forces(positions, self.radii, pairs, self.wall)[1]
+        return max_overlap(positions, self.radii, pairs, self.wall)
 
     def in_contact(self, positions: NDArray[np.float64], pairs: NDArray[np.int64], time: float = 0.0) -> NDArray[np.bool_]:
         """Mask of the particles that touch another one or the slope (:func:`~powdercloud.forces.in_contact`),
@@ -142,9 +143,8 @@ class Model:
             ku += self.external.stiffness_product(positions, self.radii, time, u)
         if subset is None:
             return self.mobility.apply(positions, ku)
-        w = np.zeros_like(u)
-        w[subset] = self._subset_operator(subset).apply(positions[subset], ku[subset])
-        return w
+        on_subset = self._subset_operator(subset).apply(np.take(positions, subset, axis=0), np.take(ku, subset, axis=0))
+        return rows_at(on_subset, subset, len(u))
 
     def _subset_operator(self, subset: NDArray[np.int64]) -> MobilityOperator:
         """The mobility of the particles ``subset`` alone (the same one as last time if the subset is)."""

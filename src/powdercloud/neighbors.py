@@ -22,7 +22,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["pairs_within", "pair_distances2", "VerletList", "DENSE_CELLS_PER_PARTICLE"]
+__all__ = ["pairs_within", "VerletList", "DENSE_CELLS_PER_PARTICLE"]
 
 DENSE_CELLS_PER_PARTICLE = 16
 """Use the dense cell table when it has at most this many cells per particle (plus 4096)."""
@@ -218,24 +218,24 @@ def pairs_within(positions: NDArray[np.floating], cutoff: float) -> NDArray[np.i
 
 
 @numba.njit(cache=True)
-def pair_distances2(positions, pairs):
-    """Squared centre distance of every listed pair: ``|r_j - r_i|^2`` for each row (i, j) of ``pairs``
-    (ndarray of int, shape (P, 2)), in the squared unit of ``positions`` (ndarray, shape (N, D))."""
-    out = np.empty(pairs.shape[0])
-    for p in range(pairs.shape[0]):
-        s = 0.0
-        for k in range(positions.shape[1]):
-            d = positions[pairs[p, 1], k] - positions[pairs[p, 0], k]
-            s += d * d
-        out[p] = s
-    return out
+def _moved_beyond(a, b, limit2):
+    """Whether some displacement ``a_i - b_i`` lies farther than ``sqrt(limit2)`` from the midrange of
+    all of them and farther than that from zero (the Verlet list's test, :class:`VerletList`).
+
+    The midrange c of each coordinate is found first; every displacement then lies within the
+    half-ranges of c, so when the half-ranges' norm is within the limit the answer is no without the
+    second pass over the displacements."""
+    dim = a.shape[1]  # a literal where it can be: the loops over coordinates unroll
+    if dim == 2:
+        return _moved_beyond_in(a, b, limit2, 2)
+    if dim == 3:
+        return _moved_beyond_in(a, b, limit2, 3)
+    return _moved_beyond_in(a, b, limit2, dim)
 
 
-@numba.njit(cache=True)
-def _max_relative_displacement2(a, b):
-    """Largest squared distance of a displacement ``a_i - b_i`` from the midrange of all of them, or
-    from zero if that is smaller."""
-    n, dim = a.shape
+@numba.njit(inline="always")
+def _moved_beyond_in(a, b, limit2, dim):
+    n = a.shape[0]
     lo = np.full(dim, np.inf)
     hi = np.full(dim, -np.inf)
     for i in range(n):
@@ -243,6 +243,11 @@ def _max_relative_displacement2(a, b):
             dd = a[i, d] - b[i, d]
             lo[d] = min(lo[d], dd)
             hi[d] = max(hi[d], dd)
+    half = 0.0
+    for d in range(dim):
+        half += (0.5 * (hi[d] - lo[d])) ** 2
+    if half <= limit2:
+        return False
     centre = 0.5 * (lo + hi)
     shifted = 0.0
     plain = 0.0
@@ -255,7 +260,17 @@ def _max_relative_displacement2(a, b):
             t += dd * dd
         shifted = max(shifted, s)
         plain = max(plain, t)
-    return min(shifted, plain)  # both shifts (the midrange and none) are valid: take the better
+    return min(shifted, plain) > limit2  # both shifts (the midrange and none) are valid: take the better
+
+
+@numba.njit(cache=True)
+def _equal(a, b):
+    """Whether two arrays of one shape hold the same numbers (stops at the first that differs)."""
+    for i in range(a.shape[0]):
+        for d in range(a.shape[1]):
+            if a[i, d] != b[i, d]:
+                return False
+    return True
 
 
 class VerletList:
@@ -284,12 +299,16 @@ class VerletList:
         self.pairs: NDArray[np.int64] = np.empty((0, 2), dtype=np.int64)
         self.n_builds = 0
         self._reference: NDArray[np.float64] | None = None
+        self._checked: NDArray[np.float64] | None = None
 
     def update(self, positions: NDArray[np.float64]) -> NDArray[np.int64]:
         """Return pairs valid for ``positions``, rebuilding the list if needed."""
-        ref = self._reference
-        if ref is None or ref.shape != positions.shape or _max_relative_displacement2(positions, ref) > (0.5 * self.skin) ** 2:
+        ref, checked = self._reference, self._checked
+        if checked is not None and checked.shape == positions.shape and _equal(checked, positions):
+            return self.pairs  # the positions it was last asked about (an integrator asks several times a step)
+        if ref is None or ref.shape != positions.shape or _moved_beyond(positions, ref, (0.5 * self.skin) ** 2):
             self.pairs = pairs_within(positions, self.cutoff + self.skin)
             self._reference = positions.copy()
             self.n_builds += 1
+        self._checked = positions.copy()
         return self.pairs

@@ -71,11 +71,11 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from ..neighbors import pair_distances2
 from ..state import get_plane
 from .base import MAX_OVERLAP, Integrator, SimulationError
 from .dynamics import Dynamics
 from .euler import ExplicitEuler
+from .fused import near_pair_displacement, rows_at, stage_combination
 
 __all__ = ["RKC", "beta", "damping", "rkc_coefficients", "stage_times", "stability_polynomial", "DEFAULT_DELTA"]
 
@@ -272,7 +272,6 @@ class RKC(Integrator):
         """The estimate of lambda_max(M K) [k_n / (mu a_p)]."""
         self.n_power = 0
         self.n_rejected = 0
-        self._near_at: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None
 
     def describe_step(self) -> str:
         return f"an adaptive RKC step (h = {self.h:.4g}, delta = {self.delta:g})"
@@ -305,14 +304,14 @@ class RKC(Integrator):
         """One warm-started power-iteration product ``v <- M_CC K_CC v`` on the particles C touching at
         ``positions`` and ``time`` (module docstring); ``lambda_hat = |M K v|`` for ``|v| = 1``."""
         pairs = self.contacts.update(positions)
-        touching = self.model.in_contact(positions, pairs, time)
-        if not touching.any():
+        sub = np.flatnonzero(self.model.in_contact(positions, pairs, time))
+        if not len(sub):
             self.lambda_hat = 0.0  # nothing touches: no product needed
             return
-        u = np.where(touching[:, None], self.u, 0.0)
-        if not np.any(u):  # the contact set moved away from the vector's support: start afresh there
-            u = np.where(touching[:, None], np.ones_like(self.u), 0.0)
-        sub = np.flatnonzero(touching)
+        on_sub = np.take(self.u, sub, axis=0)
+        if not np.any(on_sub):  # the contact set moved away from the vector's support: start afresh there
+            on_sub = np.ones_like(on_sub)
+        u = rows_at(on_sub, sub, len(positions))
         w = self.model.stiffness_product(positions, pairs, u / np.linalg.norm(u), sub, time)
         self.n_far += (len(sub) / len(positions)) ** 2
         self.n_power += 1
@@ -323,62 +322,45 @@ class RKC(Integrator):
 
     # ------------------------------------------------------------------ one step
 
-    def _near(self, positions: NDArray[np.float64]) -> NDArray[np.int64]:
-        """Pairs closer than the contact range (the neighbours whose relative motion sets the step)."""
-        pairs = self.contacts.update(positions)
-        if not len(pairs):
-            return pairs
-        return pairs[pair_distances2(positions, pairs) < self.model.contact_range**2]
-
     def _wall_band(self, positions: NDArray[np.float64]) -> NDArray[np.bool_] | None:
         """The particles within ``wall_band`` of the slope; None without a slope."""
         gaps = self.model.slope_gaps(positions)
         return None if gaps is None else gaps < self.wall_band
 
-    def _trial(self, y0, v0, ov0, near0, band0, h, time):
-        """One step of size h from y0: (y1, displacement, stages, largest overlap), or _Rejected."""
+    def _trial(self, y0, v0, ov0, pairs0, band0, h, time):
+        """One step of size h from y0 (whose Verlet list is ``pairs0``): (y1, displacement, stages,
+        largest overlap), or _Rejected."""
         s = self.stages_for(h)
         mu, nu, mut = rkc_coefficients(s, self.eta)
         c = stage_times(s, self.eta)
         ov = ov0
         y_prev2, y_prev = y0, y0 + (mut[1] * h) * v0
+        finite = True
         for j in range(2, s + 1):
             try:
                 f = self.velocities(y_prev, time + c[j - 1] * h)
             except SimulationError as exc:
                 raise _Rejected(f"stage {j - 1}: {exc}") from None
             ov = max(ov, self.max_overlap)
-            y_prev2, y_prev = y_prev, mu[j] * y_prev + nu[j] * y_prev2 + (mut[j] * h) * f
+            y_prev2, (y_prev, finite) = y_prev, stage_combination(mu[j], y_prev, nu[j], y_prev2, mut[j] * h, f)
         y1 = y_prev
-        if not np.all(np.isfinite(y1)):
+        if not (finite if s > 1 else np.all(np.isfinite(y1))):
             raise _Rejected("non-finite end state")
-        near1 = self._near(y1)
-        ov_end = self.model.max_overlap(y1, self.contacts.pairs)
+        pairs1 = self.contacts.update(y1)
+        ov_end = self.model.max_overlap(y1, pairs1)
         ov = max(ov, ov_end)
         if ov > MAX_OVERLAP or (ov_end > self.overlap_factor * ov0 and ov_end > self.overlap_floor):
             raise _Rejected(f"overlap grew from {ov0:.3g} to {ov_end:.3g} over the step")
-        d = y1 - y0
-        disp = 0.0
-        for p in (near0, near1):
-            if len(p):
-                dd = d[p[:, 1]] - d[p[:, 0]]
-                disp = max(disp, float(np.sqrt(np.max(np.einsum("pk,pk->p", dd, dd)))))
+        reach = self.model.contact_range
+        disp = max(near_pair_displacement(y0, y0, y1, pairs0, reach), near_pair_displacement(y1, y0, y1, pairs1, reach))
         if band0 is not None:
             band = band0 | self._wall_band(y1)
             if band.any():
-                disp = max(disp, float(np.max(np.abs(d[band, -1]))))
+                d = y1[band, -1] - y0[band, -1]
+                disp = max(disp, float(np.max(np.abs(d))))
         if disp > self.reject_factor * self.delta:
             raise _Rejected(f"displacement {disp:.3g} > {self.reject_factor:g} delta")
-        self._near_at = (y1.copy(), near1)
         return y1, disp, s, ov
-
-    def _near_start(self, y0: NDArray[np.float64]) -> NDArray[np.int64]:
-        """The near pairs at the start of a step: those the last accepted trial found at its end when
-        the step starts there (the same list, the same positions), else :meth:`_near`."""
-        at = self._near_at
-        if at is not None and np.array_equal(at[0], y0):
-            return at[1]
-        return self._near(y0)
 
     def _step(self, y0: NDArray[np.float64], time: float, limit: float) -> tuple[NDArray[np.float64], float]:
         """One accepted step of at most ``limit``: (new positions, its length)."""
@@ -386,7 +368,7 @@ class RKC(Integrator):
         ov0 = self.max_overlap
         if self.n_steps % self.power_every == 0:
             self.power_update(y0, time)
-        near0 = self._near_start(y0)
+        pairs0 = self.contacts.update(y0)
         band0 = self._wall_band(y0)
         while True:
             wanted = min(self.h, self.h_max)
@@ -400,7 +382,7 @@ class RKC(Integrator):
                     "lower delta or check the configuration"
                 )
             try:
-                y1, disp, s, ov = self._trial(y0, v0, ov0, near0, band0, h, time)
+                y1, disp, s, ov = self._trial(y0, v0, ov0, pairs0, band0, h, time)
                 break
             except _Rejected:
                 self.n_rejected += 1

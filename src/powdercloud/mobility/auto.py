@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from .base import MobilityOperator
 from .direct import DEFAULT_PRECISION, DirectMobility
@@ -61,6 +61,15 @@ class AutoMobility(MobilityOperator):
             self.delegate = FmmMobility(self.radii, dim, self.kernel, plane=self.plane, tolerance=tolerance)
         else:
             self.delegate = DirectMobility(self.radii, dim, self.kernel, plane=self.plane, precision=precision)
+
+    def subset(self, indices: ArrayLike) -> MobilityOperator:
+        """A subset of a direct sum is its delegate's subset (fewer particles choose it again); one of
+        the FMM chooses again by its own size."""
+        if not isinstance(self.delegate, DirectMobility):
+            return super().subset(indices)
+        sub = self._sliced(np.asarray(indices))
+        sub.delegate = self.delegate.subset(indices)
+        return sub
 
     def _product(self, positions: NDArray[np.float64], forces: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.delegate._product(positions, forces)

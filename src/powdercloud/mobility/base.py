@@ -12,16 +12,19 @@ A back end is one module defining a subclass, which lists the kernels it evaluat
 
 from __future__ import annotations
 
+import copy
 import inspect
 import math
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..state import get_plane
 from .kernels import FREE_SPACE_KERNELS, Kernel, get_kernel
+
+_Operator = TypeVar("_Operator", bound="MobilityOperator")
 
 __all__ = ["MobilityOperator", "SELF_MOBILITY"]
 
@@ -84,9 +87,25 @@ class MobilityOperator(ABC):
         skip = ("radii", "dim", "kernel", "plane")
         return {p.name: p.default for p in params if p.name not in skip and p.kind is not p.VAR_KEYWORD}
 
+    per_particle: ClassVar[tuple[str, ...] | None] = None
+    """The attributes of a back end that hold one value per particle besides ``radii`` and
+    ``self_mobility``, each a function of its own particle's radius alone: its :meth:`subset` is
+    then this operator with them sliced, not one built anew (the spectral estimate takes a subset
+    at every step).  None: a subset is built from its radii."""
+
     def subset(self, indices: ArrayLike) -> MobilityOperator:
         """The operator of the particles ``indices`` alone, of the same kind, kernel, plane and options."""
-        return type(self)(self.radii[np.asarray(indices)], self.dim, self.kernel, plane=self.plane, **self.options)
+        indices = np.asarray(indices)
+        if self.per_particle is None:
+            return type(self)(self.radii[indices], self.dim, self.kernel, plane=self.plane, **self.options)
+        return self._sliced(indices)
+
+    def _sliced(self: _Operator, indices: NDArray[np.intp]) -> _Operator:
+        """A copy of this operator with its per-particle values taken at ``indices``."""
+        sub = copy.copy(self)
+        for name in ("radii", "self_mobility", *(self.per_particle or ())):
+            setattr(sub, name, getattr(self, name)[indices])
+        return sub
 
     @property
     def n(self) -> int:

@@ -132,7 +132,7 @@ def _build(kernel: str, dim: int, mixed: bool = False) -> Callable:
             if mixed:
                 _flush(part, acc)
         out = np.empty((dim, n))
-        for i in prange(n):
+        for i in range(n):  # serial: a few adds per particle cost less than waking the threads again
             inv = _INV_6PI * inv_radii[i]
             for k in range(dim):
                 s = forces[k, i] * inv
@@ -156,6 +156,25 @@ def _flush(part, acc):
 _compiled = cache(_build)
 
 
+@numba.njit(cache=True)
+def _split(positions, forces):
+    """The arrays of the mixed-precision sum, component-major, in one pass: the positions as
+    ``high + low`` (``high = float32(x)``, ``low = float32(x - high)``) and the forces in float64 and
+    float32."""
+    n, dim = positions.shape
+    high, low = np.empty((dim, n), np.float32), np.empty((dim, n), np.float32)
+    f, f32 = np.empty((dim, n)), np.empty((dim, n), np.float32)
+    for i in range(n):
+        for k in range(dim):
+            x = positions[i, k]
+            h = np.float32(x)
+            high[k, i] = h
+            low[k, i] = np.float32(x - np.float64(h))
+            f[k, i] = forces[i, k]
+            f32[k, i] = np.float32(forces[i, k])
+    return high, low, f, f32
+
+
 class DirectMobility(MobilityOperator):
     """Direct O(N^2) summation, compiled with numba and threaded (the default back end).
 
@@ -174,6 +193,7 @@ class DirectMobility(MobilityOperator):
     """
 
     name = "numba"
+    per_particle = ("_inv_radii", "_pair_p", "_pair_q")
 
     def __init__(self, radii, dim: int, kernel="paper", precision: str = DEFAULT_PRECISION, **options: Any) -> None:
         super().__init__(radii, dim, kernel, **options)
@@ -188,15 +208,11 @@ class DirectMobility(MobilityOperator):
         self._pair_q = q.astype(pair)
 
     def _product(self, positions: NDArray[np.float64], forces: NDArray[np.float64]) -> NDArray[np.float64]:
-        pos = np.ascontiguousarray(positions.T)
-        f = np.ascontiguousarray(forces.T)
         mixed = self.precision == "mixed"
         if mixed:  # x = high + low, both float32 (see _build)
-            high = pos.astype(np.float32)
-            low = (pos - high).astype(np.float32)
-        else:
-            high = low = pos  # the double sum reads no low part
-        out = _compiled(self.kernel.name, self.dim, mixed)(
-            high, low, self._inv_radii, f, self._pair_p, self._pair_q, f.astype(np.float32) if mixed else f, numba.get_num_threads()
-        )
+            high, low, f, f32 = _split(positions, forces)
+        else:  # the double sum reads no low part
+            high = low = np.ascontiguousarray(positions.T)
+            f = f32 = np.ascontiguousarray(forces.T)
+        out = _compiled(self.kernel.name, self.dim, mixed)(high, low, self._inv_radii, f, self._pair_p, self._pair_q, f32, numba.get_num_threads())
         return out.T
