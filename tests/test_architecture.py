@@ -16,6 +16,7 @@ import powdercloud
 ROOT = Path(powdercloud.__file__).parent
 
 ENGINE = {
+    "arrays",
     "facts",
     "progress",
     "state",

@@ -14,8 +14,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from powdercloud.arrays import rows_at
 from powdercloud.forces import contact_forces, in_contact, max_overlap
-from powdercloud.integrators.fused import near_pair_displacement, rows_at, stage_combination
+from powdercloud.integrators.fused import near_pair_displacement, stage_combination
 from powdercloud.mobility import make_mobility
 from powdercloud.mobility.direct import _split
 from powdercloud.neighbors import VerletList, _moved_beyond, pairs_within
@@ -91,16 +92,41 @@ def reference_in_contact(pos, radii, pairs, wall):
     return out
 
 
+def reference_overlap(pos, radii, wall):
+    """The largest overlap by brute force over all pairs, in numpy."""
+    d = np.sqrt(np.sum((pos[:, None, :] - pos[None, :, :]) ** 2, axis=-1))
+    reach = radii[:, None] + radii[None, :]
+    i, j = np.triu_indices(len(pos), 1)
+    touching = d[i, j] < reach[i, j]
+    largest = float(np.max(reach[i, j][touching] - d[i, j][touching], initial=0.0))
+    if wall:
+        largest = max(largest, float(np.max(radii - pos[:, -1], initial=0.0)))
+    return largest
+
+
 @given(seed=seeds, dim=st.sampled_from([1, 2, 3]), wall=st.booleans())
 @settings(max_examples=20)
-def test_overlap_and_mask_match_the_forces(seed, dim, wall):
-    """max_overlap is contact_forces' second result, in_contact the mask of its pairs, in every dimension
-    (2 and 3 take the unrolled path, 1 the general one)."""
+def test_overlap_and_mask_are_those_of_numpy(seed, dim, wall):
+    """max_overlap and in_contact against numpy, in every dimension (2 and 3 take the unrolled path, 1
+    the general one); the overlap is also contact_forces' second result."""
     rng = np.random.default_rng(seed)
     pos, radii = packed(rng, 40, dim)
     pairs = pairs_within(pos, 2.2)
+    assert max_overlap(pos, radii, pairs, wall) == pytest.approx(reference_overlap(pos, radii, wall), rel=1e-12, abs=1e-15)
     assert max_overlap(pos, radii, pairs, wall) == contact_forces(pos, radii, pairs, wall)[1]
     assert np.array_equal(in_contact(pos, radii, pairs, wall), reference_in_contact(pos, radii, pairs, wall))
+
+
+def test_no_pairs_and_a_position_that_is_not_a_number():
+    """With no pairs nothing touches but the slope; a NaN position touches nothing (as numpy's ``<``)."""
+    pos = np.array([[0.0, 0.5], [1.5, 1.0], [np.nan, 3.0]])
+    radii = np.ones(3)
+    none = np.empty((0, 2), dtype=np.int64)
+    assert max_overlap(pos, radii, none, False) == 0.0 and not in_contact(pos, radii, none, False).any()
+    assert max_overlap(pos, radii, none, True) == 0.5 and in_contact(pos, radii, none, True).tolist() == [True, False, False]
+    pairs = np.array([[0, 1], [0, 2], [1, 2]])
+    assert in_contact(pos, radii, pairs, False).tolist() == reference_in_contact(pos, radii, pairs, False).tolist() == [True, True, False]
+    assert near_pair_displacement(pos, pos, pos + 1.0, none, 2.1) == 0.0
 
 
 def reference_moved(a, b, limit2):

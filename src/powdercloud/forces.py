@@ -100,7 +100,7 @@ def _touching(positions, radii, pairs, p, dim):
         dd = positions[j, d] - positions[i, d]
         r2 += dd * dd
     reach = radii[i] + radii[j]
-    if r2 >= reach * reach:
+    if not r2 < reach * reach:  # a distance that is not a number does not touch
         return i, j, False, 0.0, 0.0, 0.0
     r = math.sqrt(r2)
     delta, ratio = _spring(r, reach)
@@ -229,14 +229,8 @@ def contact_hessian_product(
         ``K u`` in units of k_n a_p.
     """
     out = np.empty_like(np.asarray(u, dtype=np.float64))
-    _hessian_product(
-        np.ascontiguousarray(positions, dtype=np.float64),
-        np.ascontiguousarray(radii, dtype=np.float64),
-        np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2),
-        bool(wall),
-        np.ascontiguousarray(u, dtype=np.float64),
-        out,
-    )
+    positions, radii, pairs = _pair_inputs(positions, radii, pairs)
+    _hessian_product(positions, radii, pairs, bool(wall), np.ascontiguousarray(u, dtype=np.float64), out)
     return out
 
 
@@ -274,16 +268,31 @@ def _contacts_in(positions, radii, pairs, wall, mask, dim):
     return max_overlap
 
 
+def _pair_inputs(positions, radii, pairs):
+    """The arrays the compiled pair loops take: contiguous float64 positions and radii, int64 pairs (P, 2)."""
+    return (
+        np.ascontiguousarray(positions, dtype=np.float64),
+        np.ascontiguousarray(radii, dtype=np.float64),
+        np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2),
+    )
+
+
 def max_overlap(positions: NDArray[np.float64], radii: NDArray[np.float64], pairs: NDArray[np.int64], wall: bool) -> float:
-    """The largest overlap at ``positions`` [a_p], between particles or with the slope: the second
-    result of :func:`contact_forces` without its forces.
+    """The largest overlap at ``positions``, between particles or with the slope: the second result
+    of :func:`contact_forces` without its forces.
 
     Parameters
     ----------
     positions, radii, pairs, wall
         As for :func:`contact_forces`.
+
+    Returns
+    -------
+    float
+        The overlap [a_p]; 0 if nothing touches.
     """
-    return float(_contacts(np.ascontiguousarray(positions, dtype=np.float64), radii, pairs, bool(wall), np.zeros(0, dtype=np.bool_)))
+    positions, radii, pairs = _pair_inputs(positions, radii, pairs)
+    return float(_contacts(positions, radii, pairs, bool(wall), np.zeros(0, dtype=np.bool_)))
 
 
 def in_contact(positions: NDArray[np.float64], radii: NDArray[np.float64], pairs: NDArray[np.int64], wall: bool) -> NDArray[np.bool_]:
@@ -300,5 +309,6 @@ def in_contact(positions: NDArray[np.float64], radii: NDArray[np.float64], pairs
     ndarray of bool, shape (N,)
     """
     out = np.zeros(len(positions), dtype=np.bool_)
-    _contacts(np.ascontiguousarray(positions, dtype=np.float64), radii, pairs, bool(wall), out)
+    positions, radii, pairs = _pair_inputs(positions, radii, pairs)
+    _contacts(positions, radii, pairs, bool(wall), out)
     return out

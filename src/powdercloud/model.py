@@ -16,9 +16,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .arrays import rows_at
 from .external import ExternalForces, Force
 from .forces import contact_forces, contact_hessian_product, gravity_forces, in_contact, max_overlap
-from .integrators.fused import rows_at
 from .method import Method
 from .mobility import MobilityOperator, make_mobility
 from .neighbors import pairs_within

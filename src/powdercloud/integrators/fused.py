@@ -21,7 +21,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["stage_combination", "near_pair_displacement", "rows_at"]
+__all__ = ["stage_combination", "near_pair_displacement"]
 
 
 @numba.njit(cache=True)
@@ -108,7 +108,7 @@ def near_pair_displacement(
     at: NDArray[np.float64], y0: NDArray[np.float64], y1: NDArray[np.float64], pairs: NDArray[np.int64], reach: float
 ) -> float:
     """The largest relative displacement ``|d_j - d_i|``, ``d = y1 - y0``, of the pairs of ``pairs``
-    closer than ``reach`` at the positions ``at`` [a_p]; 0 if none is.
+    closer than ``reach`` at the positions ``at``.
 
     The step rule of RKC reads it for the neighbours at the start (``at = y0``) and at the end
     (``at = y1``) of a trial step.
@@ -121,30 +121,10 @@ def near_pair_displacement(
         Candidate pairs (a Verlet list that holds every pair closer than ``reach`` at ``at``).
     reach : float
         The distance below which a pair counts [a_p].
+
+    Returns
+    -------
+    float
+        The displacement [a_p]; 0 if no pair is that close.
     """
     return math.sqrt(_near_pair_displacement(at, y0, y1, pairs, float(reach) ** 2))
-
-
-@numba.njit(cache=True)
-def _rows_at(values, indices, out):
-    for r in range(indices.shape[0]):
-        for k in range(values.shape[1]):
-            out[indices[r], k] = values[r, k]
-
-
-def rows_at(values: NDArray[np.float64], indices: NDArray[np.intp], n: int) -> NDArray[np.float64]:
-    """An (n, D) array of zeros with row ``indices[r]`` set to ``values[r]``: ``out[indices] = values``
-    without numpy's general fancy assignment (several times slower for a few thousand rows).
-
-    Parameters
-    ----------
-    values : ndarray, shape (R, D)
-        The rows to place.
-    indices : ndarray of int, shape (R,)
-        Where they go, each once.
-    n : int
-        Rows of the result.
-    """
-    out = np.zeros((n, values.shape[1]))
-    _rows_at(values, indices, out)
-    return out

@@ -71,11 +71,12 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from ..arrays import rows_at
 from ..state import get_plane
 from .base import MAX_OVERLAP, Integrator, SimulationError
 from .dynamics import Dynamics
 from .euler import ExplicitEuler
-from .fused import near_pair_displacement, rows_at, stage_combination
+from .fused import near_pair_displacement, stage_combination
 
 __all__ = ["RKC", "beta", "damping", "rkc_coefficients", "stage_times", "stability_polynomial", "DEFAULT_DELTA"]
 
@@ -335,7 +336,7 @@ class RKC(Integrator):
         c = stage_times(s, self.eta)
         ov = ov0
         y_prev2, y_prev = y0, y0 + (mut[1] * h) * v0
-        finite = True
+        finite = s > 1 or bool(np.isfinite(y_prev).all())  # with s > 1 the last stage's pass says it
         for j in range(2, s + 1):
             try:
                 f = self.velocities(y_prev, time + c[j - 1] * h)
@@ -344,7 +345,7 @@ class RKC(Integrator):
             ov = max(ov, self.max_overlap)
             y_prev2, (y_prev, finite) = y_prev, stage_combination(mu[j], y_prev, nu[j], y_prev2, mut[j] * h, f)
         y1 = y_prev
-        if not (finite if s > 1 else np.all(np.isfinite(y1))):
+        if not finite:
             raise _Rejected("non-finite end state")
         pairs1 = self.contacts.update(y1)
         ov_end = self.model.max_overlap(y1, pairs1)

@@ -91,7 +91,8 @@ class MobilityOperator(ABC):
     """The attributes of a back end that hold one value per particle besides ``radii`` and
     ``self_mobility``, each a function of its own particle's radius alone: its :meth:`subset` is
     then this operator with them sliced, not one built anew (the spectral estimate takes a subset
-    at every step).  None: a subset is built from its radii."""
+    at every step).  None: a subset is built from its radii.  A subclass that adds per-particle
+    attributes must name them here too."""
 
     def subset(self, indices: ArrayLike) -> MobilityOperator:
         """The operator of the particles ``indices`` alone, of the same kind, kernel, plane and options."""
@@ -103,6 +104,7 @@ class MobilityOperator(ABC):
     def _sliced(self: _Operator, indices: NDArray[np.intp]) -> _Operator:
         """A copy of this operator with its per-particle values taken at ``indices``."""
         sub = copy.copy(self)
+        sub.options = dict(self.options)
         for name in ("radii", "self_mobility", *(self.per_particle or ())):
             setattr(sub, name, getattr(self, name)[indices])
         return sub
