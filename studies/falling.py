@@ -220,15 +220,22 @@ def draw(root: Path, measured: dict[str, dict], out: Path) -> None:
         fig_falling_series(groups, path=out / "falling_series")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--draw-only", action="store_true", help="measure the runs there are and draw; run nothing")
-    parser.add_argument("--runs", type=Path, default=ROOT / "runs" / "falling", help="where the runs are")
+def study_arguments(description: str, runs_folder: str) -> argparse.Namespace:
+    """The command line of a falling-cloud study: ``--draw-only``, ``--runs`` (default
+    runs/<runs_folder>), ``--out`` (default docs/falling) and ``--threads`` (numba's threads, set here)."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--draw-only", action="store_true", help="measure the runs there are (and draw); run nothing")
+    parser.add_argument("--runs", type=Path, default=ROOT / "runs" / runs_folder, help="where the runs are")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "falling", help="where the numbers and figures go")
     parser.add_argument("--threads", type=int, default=None, help="numba threads of each run (default: numba's, all cores)")
     args = parser.parse_args()
     if args.threads is not None:
         numba.set_num_threads(args.threads)
+    return args
+
+
+def main() -> None:
+    args = study_arguments(__doc__.splitlines()[0], "falling")
     if not args.draw_only:
         run_missing(args.runs)
     measured = measure(args.runs)

@@ -128,6 +128,29 @@ def test_a_sparse_tail_is_leaked_and_two_separate_clouds_are_two():
     assert len(shape.major) == 2 and shape.major[0] > shape.major[1] and shape.leaked < 0.01
 
 
+def test_the_thresholds_decide_what_is_a_cloud():
+    """A cloud of 1600 and a satellite of 240 (13 % of N): two clouds with a major share of 0.05 or
+    0.1, one with 0.2 (the satellite leaked); a linking length far beyond the gap joins them."""
+    rng = np.random.default_rng(6)
+    main, satellite = _ball(1600, 24.0, rng, (-40, 0, 0)), _ball(240, 12.0, rng, (40, 0, 0))
+    pos = np.vstack([main, satellite])
+    for share, clouds in ((0.05, 2), (0.1, 2), (0.2, 1)):
+        shape = falling.cloud_shape(pos, 25.0, falling.ClusterRule(major_fraction=share))
+        assert len(shape.major) == clouds
+    assert falling.cloud_shape(pos, 25.0, falling.ClusterRule(major_fraction=0.2)).leaked == pytest.approx(240 / 1840, abs=0.02)
+    d0 = 25.0 * len(pos) ** (-1 / 3)  # 2.0 a_p: the 44 a_p gap between the surfaces is 22 d0
+    assert len(falling.cloud_shape(pos, 25.0, falling.ClusterRule(link_spacings=30.0)).major) == 1
+    assert 44.0 / d0 < 30.0
+    default, explicit = falling.cloud_shape(pos, 25.0), falling.cloud_shape(pos, 25.0, falling.ClusterRule(2.0, 0.1))
+    assert default.major == explicit.major and default.leaked == explicit.leaked
+
+
+@pytest.mark.parametrize("bad", [{"link_spacings": 0.0}, {"link_spacings": math.nan}, {"major_fraction": 0.0}, {"major_fraction": 1.5}])
+def test_a_rule_out_of_range_is_refused(bad):
+    with pytest.raises(ValueError, match="linking length|share of N"):
+        falling.ClusterRule(**bad)
+
+
 def test_a_dispersed_cloud_has_no_fall():
     """A ball that falls 2 R0, then lies scattered (no cluster of 10 % of N): its fall is 0, 2, then
     undefined, not the centroid of the scattered particles."""

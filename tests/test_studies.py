@@ -1,4 +1,5 @@
-"""The beyond-the-paper study script (studies/beyond.py) on tiny runs: its numbers and figures."""
+"""The study scripts beyond the paper (studies/beyond.py, external.py, falling_rules.py) on tiny runs:
+their numbers and figures."""
 
 from __future__ import annotations
 
@@ -108,3 +109,43 @@ def test_falling_study_runs_measures_and_draws(tmp_path, monkeypatch):
     study.draw(tmp_path / "runs", measured, tmp_path / "out")
     for stem in ("falling_shapes_n40", "falling_series"):
         assert (tmp_path / "out" / f"{stem}.png").stat().st_size > 1000
+
+
+@pytest.fixture(scope="module")
+def falling_rules():
+    import sys
+
+    studies = str(Path(__file__).resolve().parent.parent / "studies")
+    sys.path.insert(0, studies)  # the study imports its sibling studies/falling.py
+    try:
+        path = Path(studies) / "falling_rules.py"
+        spec = importlib.util.spec_from_file_location("falling_rules", path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    finally:
+        sys.path.remove(studies)
+    return module
+
+
+def test_the_dilute_series_keeps_the_particles_and_widens_the_ball(falling_rules):
+    from powdercloud import setups
+
+    plan = falling_rules.plan()
+    assert len(plan) == 2 * falling_rules.SEEDS
+    dense, dilute = plan["n300-phi0.05-s1"], plan["n300-phi0.01-s1"]
+    assert dilute["setup"]["size_mm"] / dense["setup"]["size_mm"] == pytest.approx(5 ** (1 / 3))
+    cloud = setups.sphere(300, dilute["setup"]["size_mm"] / 5.0, seed=1)
+    assert cloud.info["volume_fraction"] == pytest.approx(falling_rules.DILUTE, rel=1e-9)
+    assert np.array_equal(cloud.radii, setups.sphere(300, seed=1).radii)  # the same particles
+
+
+def test_every_rule_is_measured_on_every_run(falling_rules, tmp_path):
+    config = falling_rules.plan()["n300-phi0.05-s0"]
+    short = {**config, "run": {**config["run"], "t_end_ms": 0.4, "frame_interval_ms": 0.1}}
+    runs.start(short, tmp_path / "n300-phi0.05-s0")
+    summary = falling_rules.measure(tmp_path)
+    rules = len(falling_rules.MAJOR_FRACTIONS) * len(falling_rules.LINK_SPACINGS)
+    assert list(summary["per_run"]) == ["n300-phi0.05-s0"] and len(summary["per_run"]["n300-phi0.05-s0"]) == 2 + rules
+    row = summary["series"]["phi0.05"]["rules"]["major0.1-link2"]
+    assert row["torus_fall"]["events"] == 0  # no torus within a few R0 of fall
+    assert "| phi0.05 (a/R0 = 0.055) | 0.1 | 2 |" in falling_rules.table(summary)

@@ -40,6 +40,8 @@ from .heads import group_components
 from .record import Record
 
 __all__ = [
+    "ClusterRule",
+    "DEFAULT_RULE",
     "LINK_SPACINGS",
     "CORE_NEIGHBOURS",
     "MAJOR_FRACTION",
@@ -77,6 +79,31 @@ INITIAL_FALL = 5.0
 _BALL_AXIS_SHARE = 1.0 - (1.0 - AXIS_RADIUS**2) ** 1.5
 
 
+@dataclass(frozen=True)
+class ClusterRule:
+    """The clustering's two thresholds (defaults :data:`LINK_SPACINGS` and :data:`MAJOR_FRACTION`).
+
+    Attributes
+    ----------
+    link_spacings : float
+        Linking length in mean spacings d0 = R0 N^(-1/3) of the initial cloud.
+    major_fraction : float
+        Smallest share of the N particles in a major cluster, in (0, 1].
+    """
+
+    link_spacings: float = LINK_SPACINGS
+    major_fraction: float = MAJOR_FRACTION
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.link_spacings) and self.link_spacings > 0):
+            raise ValueError(f"the linking length must be a positive number of spacings, got {self.link_spacings!r}")
+        if not 0 < self.major_fraction <= 1:
+            raise ValueError(f"a major cluster's share of N must lie in (0, 1], got {self.major_fraction!r}")
+
+
+DEFAULT_RULE = ClusterRule()
+
+
 def _points(positions: ArrayLike) -> NDArray[np.float64]:
     pos = np.asarray(positions, dtype=np.float64)
     if pos.ndim != 2 or pos.shape[1] != 3:
@@ -91,7 +118,7 @@ def initial_radius(positions: ArrayLike) -> float:
     return math.sqrt(5.0 / 3.0 * float(np.mean(np.sum((pos - pos.mean(axis=0)) ** 2, axis=1))))
 
 
-def clusters(positions: ArrayLike, radius0: float) -> NDArray[np.int64]:
+def clusters(positions: ArrayLike, radius0: float, rule: ClusterRule = DEFAULT_RULE) -> NDArray[np.int64]:
     """The cluster of each particle (0 the largest, 1 the next, ...; -1 for none), by the module's rule.
 
     Parameters
@@ -100,12 +127,14 @@ def clusters(positions: ArrayLike, radius0: float) -> NDArray[np.int64]:
         Centres [a_p].
     radius0 : float
         The initial cloud radius R0 [a_p], which sets the linking length.
+    rule : ClusterRule
+        The linking length in mean spacings (its ``link_spacings``).
     """
     pos = _points(positions)
     n = len(pos)
     if not radius0 > 0:
         raise ValueError(f"the initial cloud radius must be positive [a_p], got {radius0!r}")
-    eps = LINK_SPACINGS * radius0 * n ** (-1.0 / 3.0)
+    eps = rule.link_spacings * radius0 * n ** (-1.0 / 3.0)
     tree = cKDTree(pos)
     pairs = tree.query_pairs(eps, output_type="ndarray")
     degree = np.bincount(pairs.ravel(), minlength=n)
@@ -123,13 +152,13 @@ def clusters(positions: ArrayLike, radius0: float) -> NDArray[np.int64]:
     return np.where(label >= 0, rank[np.maximum(label, 0)], -1)
 
 
-def major_clusters(positions: ArrayLike, radius0: float) -> tuple[NDArray[np.int64], int]:
+def major_clusters(positions: ArrayLike, radius0: float, rule: ClusterRule = DEFAULT_RULE) -> tuple[NDArray[np.int64], int]:
     """The major cluster of each particle (0 the largest, ...; -1 for a leaked particle) and how
-    many major clusters there are: :func:`clusters` keeping those of at least :data:`MAJOR_FRACTION`
-    of the particles (the ranks put them first)."""
-    label = clusters(positions, radius0)
+    many major clusters there are: :func:`clusters` keeping those of at least ``rule.major_fraction``
+    of the particles (default :data:`MAJOR_FRACTION`; the ranks put them first)."""
+    label = clusters(positions, radius0, rule)
     sizes = np.bincount(label[label >= 0]) if (label >= 0).any() else np.zeros(0, dtype=np.int64)
-    count = int(np.sum(sizes >= MAJOR_FRACTION * len(label)))
+    count = int(np.sum(sizes >= rule.major_fraction * len(label)))
     return np.where(label < count, label, -1), count
 
 
@@ -158,7 +187,7 @@ class CloudShape:
     axis_fraction: float
 
 
-def cloud_shape(positions: ArrayLike, radius0: float) -> CloudShape:
+def cloud_shape(positions: ArrayLike, radius0: float, rule: ClusterRule = DEFAULT_RULE) -> CloudShape:
     """Measure the cloud at one instant by the module's rules.
 
     Parameters
@@ -167,10 +196,12 @@ def cloud_shape(positions: ArrayLike, radius0: float) -> CloudShape:
         Centres [a_p], z upwards.
     radius0 : float
         The initial cloud radius R0 [a_p].
+    rule : ClusterRule
+        The clustering's thresholds.
     """
     pos = _points(positions)
     n = len(pos)
-    label, count = major_clusters(pos, radius0)
+    label, count = major_clusters(pos, radius0, rule)
     if not count:
         return CloudShape(pos.mean(axis=0), 1.0, (), math.nan, math.nan)
     major = tuple(int(s) for s in np.bincount(label[label >= 0], minlength=count))
@@ -234,7 +265,7 @@ class FallingSeries(Record):
     events: FallingEvents
 
 
-def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: float, v_s: float) -> FallingSeries:
+def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: float, v_s: float, rule: ClusterRule = DEFAULT_RULE) -> FallingSeries:
     """The cloud's measurements at every frame.
 
     Parameters
@@ -247,6 +278,8 @@ def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: fl
         The initial cloud radius R0 [a_p].
     v_s : float
         The Stokes speed of a particle of radius a_p, in a_p per unit of ``times``.
+    rule : ClusterRule
+        The clustering's thresholds (default the module's).
 
     Returns
     -------
@@ -258,7 +291,7 @@ def falling_series(times: ArrayLike, positions: Sequence[ArrayLike], radius0: fl
         cloud to follow: ``fall`` and ``speed`` are NaN there, with ``aspect`` and ``axis_fraction``.
     """
     t = np.asarray(times, dtype=np.float64)
-    shapes = [cloud_shape(p, radius0) for p in positions]
+    shapes = [cloud_shape(p, radius0, rule) for p in positions]
     z = np.array([s.centre[2] if s.major else np.nan for s in shapes])
     fall = (z[0] - z) / radius0
     speed = -np.gradient(z, t) / v_s if len(t) > 1 else np.full(len(t), np.nan)

@@ -99,19 +99,19 @@ def analyze_trajectory(traj, *, samples: int = facts.SAMPLES, readings: Readings
     )
 
 
-def falling_measures(traj) -> FallingSeries:
+def falling_measures(traj, rule: falling.ClusterRule = falling.DEFAULT_RULE) -> FallingSeries:
     """The falling cloud's series at every frame and its events (:func:`~.falling.falling_series`:
     ``times`` [s], ``fall`` [R0], ``speed`` over U_s (:attr:`~powdercloud.params.PhysicalParams.u_s`),
-    ``radius0`` [a_p], the events' times in s)."""
+    ``radius0`` [a_p], the events' times in s), by the clustering's ``rule``."""
     times, pos, _, _ = _frame_arrays(traj)
-    return _falling(traj, times, pos)
+    return _falling(traj, times, pos, rule)
 
 
-def _falling(traj, times: np.ndarray, positions: list[np.ndarray]) -> FallingSeries:
+def _falling(traj, times: np.ndarray, positions: list[np.ndarray], rule: falling.ClusterRule = falling.DEFAULT_RULE) -> FallingSeries:
     """:func:`falling_measures` of frames already read (times [s], positions [a_p])."""
     params = traj.params
     radius0 = float(traj.config.info.get("R") or falling.initial_radius(positions[0]))
-    return falling.falling_series(times, positions, radius0, params.u_s / params.a_p)  # speeds over U_s
+    return falling.falling_series(times, positions, radius0, params.u_s / params.a_p, rule)  # speeds over U_s
 
 
 # ----------------------------------------------------------------------------- runs on disk
