@@ -2,9 +2,10 @@
 
 Each pass (powdercloud.integrators.fused, the contacts' overlap and mask in powdercloud.forces, the
 Verlet list's test in powdercloud.neighbors, the sliced subset of a mobility operator) claims the
-same operations in the same order as the numpy code it stands for, so that a run is the same to
+same operations in the same order as the numpy code it stands for, so that a run in a plane is the same to
 the last bit.  The references here are those numpy expressions, compared with ``array_equal``, not
-within a tolerance.
+within a tolerance (with squared lengths summed in coordinate order, as the passes and the former
+compiled loops do; numpy's einsum, which the former step rule used, adds three as (x + z) + y).
 """
 
 from __future__ import annotations
@@ -50,14 +51,23 @@ def test_stage_combination_reports_a_non_finite_entry(bad):
     assert stage_combination(1.0, y, 0.0, y, 1.0, np.zeros((10, 2)))[1] is True
 
 
+def squared_lengths(v):
+    """``sum_k v[:, k]**2`` added in coordinate order."""
+    out = v[:, 0] * v[:, 0]
+    for k in range(1, v.shape[1]):
+        out = out + v[:, k] * v[:, k]
+    return out
+
+
 def reference_displacement(at, y0, y1, pairs, reach):
-    """The step rule's former numpy code: near pairs by distance at ``at``, then the largest |d_j - d_i|."""
-    near = pairs[np.einsum("pk,pk->p", at[pairs[:, 1]] - at[pairs[:, 0]], at[pairs[:, 1]] - at[pairs[:, 0]]) < reach**2]
+    """The step rule's former numpy code, its squared lengths summed in coordinate order: near pairs by
+    distance at ``at``, then the largest |d_j - d_i|."""
+    near = pairs[squared_lengths(at[pairs[:, 1]] - at[pairs[:, 0]]) < reach**2]
     if not len(near):
         return 0.0
     d = y1 - y0
     dd = d[near[:, 1]] - d[near[:, 0]]
-    return float(np.sqrt(np.max(np.einsum("pk,pk->p", dd, dd))))
+    return float(np.sqrt(np.max(squared_lengths(dd))))
 
 
 @given(seed=seeds, dim=st.sampled_from([2, 3]))
@@ -84,7 +94,7 @@ def test_rows_at_is_fancy_assignment():
 def reference_in_contact(pos, radii, pairs, wall):
     """The mask's former numpy code."""
     out = np.zeros(len(pos), dtype=bool)
-    r2 = np.einsum("pk,pk->p", pos[pairs[:, 1]] - pos[pairs[:, 0]], pos[pairs[:, 1]] - pos[pairs[:, 0]])
+    r2 = squared_lengths(pos[pairs[:, 1]] - pos[pairs[:, 0]])
     touch = r2 < (radii[pairs[:, 0]] + radii[pairs[:, 1]]) ** 2
     out[pairs[touch, 0]] = out[pairs[touch, 1]] = True
     if wall:

@@ -16,6 +16,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from .neighbors import listed_pair
 from .state import get_plane
 
 __all__ = ["gravity_direction", "gravity_forces", "spring", "contact_forces", "contact_hessian_product", "in_contact", "max_overlap"]
@@ -93,12 +94,7 @@ def _touching(positions, radii, pairs, p, dim):
     The pair loops take the dimension ``dim`` as an argument and are inlined into an entry point that
     passes it as a literal 2 or 3: the loops over coordinates are then unrolled, which makes a pass
     over the pairs 1.5x faster (the same numbers: the same operations in the same order)."""
-    i = pairs[p, 0]
-    j = pairs[p, 1]
-    r2 = 0.0
-    for d in range(dim):
-        dd = positions[j, d] - positions[i, d]
-        r2 += dd * dd
+    i, j, r2 = listed_pair(positions, pairs, p, dim)
     reach = radii[i] + radii[j]
     if not r2 < reach * reach:  # a distance that is not a number does not touch
         return i, j, False, 0.0, 0.0, 0.0

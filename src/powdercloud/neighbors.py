@@ -22,7 +22,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["pairs_within", "VerletList", "DENSE_CELLS_PER_PARTICLE"]
+__all__ = ["pairs_within", "listed_pair", "VerletList", "DENSE_CELLS_PER_PARTICLE"]
 
 DENSE_CELLS_PER_PARTICLE = 16
 """Use the dense cell table when it has at most this many cells per particle (plus 4096)."""
@@ -58,6 +58,19 @@ def _row_offsets(ncell, dim):
             rem //= 3
             stride *= ncell[d]
     return off
+
+
+@numba.njit(inline="always")
+def listed_pair(positions, pairs, p, dim):
+    """Row p of a pair list: ``(i, j, |r_j - r_i|^2)``, for compiled pair loops to inline (``dim``
+    the number of coordinates, a literal where the caller can give one)."""
+    i = pairs[p, 0]
+    j = pairs[p, 1]
+    r2 = 0.0
+    for d in range(dim):
+        dd = positions[j, d] - positions[i, d]
+        r2 += dd * dd
+    return i, j, r2
 
 
 @numba.njit(inline="always")

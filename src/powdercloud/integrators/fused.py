@@ -3,9 +3,12 @@ operations, each with its own temporary and its own call from Python.
 
 A default run spends most of its time in the far-field products; what is left is a few
 micro-seconds of work on arrays of N x D numbers between them, repeated several times a step
-(docs/performance.md, "Run cost").  Each pass here computes exactly the numbers of the array
-expression it replaces, with the same operations in the same order (elementwise arithmetic, and
-maxima, which do not depend on the order), so a run is the same to the last bit.
+(docs/performance.md, "Run cost").  Each pass here computes the numbers of the array expression it
+replaced with the same operations in the same order (elementwise arithmetic, and maxima, which do
+not depend on the order), with one exception: a squared length is summed over its coordinates in
+order, where numpy's ``einsum`` summed three as (x + z) + y.  So a run in a plane (two coordinates)
+is the same to the last bit as before; in 3D the near pairs' displacement, which sets the step, can
+differ in its last bit, and with it a 3D run's steps (a run still resumes bit for bit).
 
 Each pass is an entry point that hands the number of coordinates, 2 or 3, to an inlined body as a
 literal: LLVM then unrolls the loop over coordinates, which makes the passes 1.5-4x faster than the
@@ -20,6 +23,8 @@ import math
 import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from ..neighbors import listed_pair
 
 __all__ = ["stage_combination", "near_pair_displacement"]
 
@@ -88,12 +93,7 @@ def _near_pair_displacement(at, y0, y1, pairs, reach2):
 def _near_pair_displacement_in(at, y0, y1, pairs, reach2, dim):
     largest = 0.0
     for p in range(pairs.shape[0]):
-        i = pairs[p, 0]
-        j = pairs[p, 1]
-        r2 = 0.0
-        for k in range(dim):
-            dr = at[j, k] - at[i, k]
-            r2 += dr * dr
+        i, j, r2 = listed_pair(at, pairs, p, dim)
         if r2 >= reach2:
             continue
         s = 0.0
