@@ -24,6 +24,7 @@ ENGINE = {
     "setups",
     "forces",
     "external",
+    "friction",
     "neighbors",
     "mobility",
     "method",

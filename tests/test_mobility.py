@@ -391,9 +391,10 @@ def test_an_operator_is_prepared_once_and_checks_its_input():
 
 def test_the_registry_takes_the_class_that_serves_the_kernel():
     """One rule for every entry: the first class of the back end that lists the kernel; the back end's
-    options are its first class's, and a later class takes those it declares and ignores the rest;
-    what the manifest records (resolved_options) follows the class taken."""
-    from powdercloud.mobility import BACKENDS, backend_class, make_mobility, resolved_options
+    options are its first class's and, for a kernel a later class serves, that class's own; a later
+    class takes those it declares and ignores the rest; what the manifest records (resolved_options)
+    follows the class taken."""
+    from powdercloud.mobility import BACKENDS, backend_class, backend_option_names, make_mobility, resolved_options
     from powdercloud.mobility.direct import DirectMobility
     from powdercloud.mobility.wall import WallMobility
 
@@ -402,7 +403,11 @@ def test_the_registry_takes_the_class_that_serves_the_kernel():
         for target in targets[1:]:
             module, _, cls = target.partition(":")
             later = getattr(__import__(module, fromlist=[cls]), cls)
-            assert set(later.option_names()) <= set(first.option_names()), (name, target)
+            own = set(later.option_names()) - set(first.option_names())
+            for kernel in later.kernels:
+                assert set(backend_option_names(name, kernel)) == set(first.option_names()) | own, (name, kernel)
+            assert not own & set(backend_option_names(name, "paper")), (name, target)  # its own options are its kernels' alone
+    assert set(backend_option_names("numba", "rpy-wall-lub")) == {"precision", "min_gap"}
     assert backend_class("numba", "paper") is DirectMobility and backend_class("numba") is DirectMobility
     assert backend_class("numba", "rpy-wall") is WallMobility and backend_class("auto", "rpy-wall") is WallMobility
     from powdercloud.mobility.wall_lub import LubricatedWallMobility

@@ -182,3 +182,34 @@ def test_self_terms_against_the_validation_pages_independent_exact_solutions(gap
     parallel, normal = wall_self_mobility("rpy-wall-lub", 1 + gap)
     assert normal == pytest.approx(brenner_normal(1 + gap), rel=1e-6)  # the same series, summed apart
     assert parallel == pytest.approx(oneill_parallel(1 + gap), rel=0.01)
+
+
+@pytest.mark.parametrize("plane", ["xy", "xz"])
+@pytest.mark.parametrize("roughness", [0.003, 0.1])
+def test_the_roughness_option_sets_a_resting_spheres_speed_to_the_exact_one_at_that_gap(plane, roughness):
+    """``min_gap``: a sphere resting on the slope (or pressed into it) slides at the exact torque-free
+    mobility of a sphere at that gap (O'Neill's and Dean & O'Neill's values, PARALLEL_EXACT), and the
+    option travels with the operator's subsets."""
+    radii = np.array([1.0, 1.05])
+    pos = np.array([[0.0, 0.0, 0.97], [10.0, 0.0, 1.05]])  # pressed into the slope; resting on it
+    op = make_mobility(radii, 3, "rpy-wall-lub", "numba", precision="double", min_gap=roughness)
+    assert op.options == {"precision": "double", "min_gap": roughness}
+    lone = op.subset([0]).apply(pos[:1], np.array([[1.0, 0.0, 0.0]]))[0, 0] * 6 * math.pi
+    assert lone == pytest.approx(PARALLEL_EXACT[roughness], rel=0.01)
+    assert lone == pytest.approx(self_mobility(1 + roughness, roughness)[0], rel=1e-12)
+    both = op.apply(pos, np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]))[1, 0] * 6 * math.pi * 1.05
+    assert both == pytest.approx(PARALLEL_EXACT[roughness], rel=0.02)  # its neighbour 10 a away barely moves it
+
+
+def test_the_roughness_is_checked_and_belongs_to_the_near_wall_kernel_alone():
+    from powdercloud.config import ConfigError, RunConfig, apply_overrides, config_from_dict
+    from powdercloud.mobility import resolved_options
+
+    base = RunConfig().to_dict()
+    with pytest.raises(ValueError, match="min_gap.*must be in"):
+        make_mobility(np.ones(2), 3, "rpy-wall-lub", "numba", min_gap=0.0)
+    with pytest.raises(ConfigError, match="no option min_gap"):
+        config_from_dict(apply_overrides(base, {"run.backend_options": {"min_gap": 0.1}}))
+    run = config_from_dict(apply_overrides(base, {"run.kernel": "rpy-wall-lub", "run.backend_options": {"min_gap": 0.1}})).run
+    assert resolved_options(run.backend, run.kernel, run.backend_options) == {"precision": "mixed", "min_gap": 0.1}
+    assert resolved_options(run.backend, "rpy-wall-lub", {}) == {"precision": "mixed", "min_gap": MIN_GAP}

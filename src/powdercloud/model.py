@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from .arrays import rows_at
 from .external import ExternalForces, Force
 from .forces import contact_forces, contact_hessian_product, gravity_forces, in_contact, max_overlap
+from .friction import SlopeFriction
 from .method import Method
 from .mobility import MobilityOperator, make_mobility
 from .neighbors import pairs_within
@@ -46,6 +47,8 @@ class Model:
         The hydrodynamic operator, prepared for these radii (kernel and back end).
     external : ExternalForces or None
         Extra forces (:mod:`powdercloud.external`), converted to these units; None: none.
+    friction : SlopeFriction or None
+        The slope's Coulomb friction (:mod:`powdercloud.friction`); None: the paper's frictionless slope.
     """
 
     radii: NDArray[np.float64]
@@ -53,6 +56,7 @@ class Model:
     wall: bool
     mobility: MobilityOperator
     external: ExternalForces | None = None
+    friction: SlopeFriction | None = None
     _last_subset: list = field(default_factory=list, init=False, repr=False, compare=False)
     """[indices, operator] of the last subset the stiffness product took: contact sets often repeat
     from one step to the next, and the operator of a subset is prepared once."""
@@ -67,7 +71,11 @@ class Model:
         gravity = gravity_forces(radii, params.gamma, config.plane, params.theta)
         mobility = make_mobility(radii, config.geometry.dim, method.kernel, method.backend, plane=config.plane, **method.backend_options)
         external = ExternalForces(forces, params, config.plane) if forces else None
-        return cls(radii, gravity, config.wall, mobility, external)
+        friction = None
+        if params.slope_friction > 0:
+            weight = params.gamma * 4.0 / 3.0 * np.pi * radii**3
+            friction = SlopeFriction.for_plane(params.slope_friction, config.plane, radii, weight, params.theta)
+        return cls(radii, gravity, config.wall, mobility, external, friction)
 
     @property
     def kernel(self) -> str:
@@ -90,8 +98,8 @@ class Model:
         return float(np.linalg.norm(self.gravity, axis=1).max())
 
     def forces(self, positions: NDArray[np.float64], pairs: NDArray[np.int64], time: float = 0.0) -> tuple[NDArray[np.float64], float]:
-        """Total force F^{g+r+ext} on each particle at ``time`` [mu a_p / k_n] (units of k_n a_p), and the
-        largest overlap (units of a_p).
+        """Total force F^{g+r+ext} on each particle at ``time`` [mu a_p / k_n] (units of k_n a_p), less the
+        slope's friction where it has any, and the largest overlap (units of a_p).
 
         ``pairs`` must contain every touching pair (a Verlet list of range >= :attr:`contact_range`).
         """
@@ -99,6 +107,8 @@ class Model:
         repulsion += self.gravity
         if self.external is not None:
             repulsion += self.external.forces_on(positions, self.radii, time)
+        if self.friction is not None:
+            self.friction.apply(positions, repulsion)
         return repulsion, overlap
 
     def velocities(

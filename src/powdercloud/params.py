@@ -40,6 +40,9 @@ class PhysicalParams:
     polydispersity : float
         Half-width of the uniform radius distribution as a fraction of ``a_p``; radii are drawn from
         ``a_p (1 ± polydispersity)``. Must lie in [0, 1).
+    slope_friction : float
+        Coulomb friction coefficient of the slope contact, >= 0 (:mod:`powdercloud.friction`); 0, the
+        default, is the paper's frictionless slope.
     """
 
     a_p: float = 5e-3
@@ -50,6 +53,7 @@ class PhysicalParams:
     g: float = 9.81
     theta_deg: float = facts.THETA_DEG
     polydispersity: float = facts.POLYDISPERSITY
+    slope_friction: float = 0.0
 
     def __post_init__(self) -> None:
         positive = {"a_p": "m", "mu": "Pa s", "k_n": "N/m", "g": "m/s^2", "rho_p": "kg/m^3"}
@@ -67,6 +71,8 @@ class PhysicalParams:
             raise ValueError(f"theta_deg must lie strictly between 0 and 90 degrees, got {self.theta_deg!r}")
         if not (0.0 <= self.polydispersity < 1.0):
             raise ValueError(f"polydispersity must lie in [0, 1), got {self.polydispersity!r}")
+        if not (math.isfinite(self.slope_friction) and self.slope_friction >= 0.0):
+            raise ValueError(f"slope_friction must be a friction coefficient >= 0 (0: the paper's frictionless slope), got {self.slope_friction!r}")
         for name in ("gamma", "v_s", "time_unit", "velocity_unit", "force_unit"):
             try:
                 value = getattr(self, name)

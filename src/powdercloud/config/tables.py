@@ -20,7 +20,7 @@ from pydantic.fields import FieldInfo
 
 from ..external import Force, ForceError
 from ..integrators import DEFAULT_INTEGRATOR, INTEGRATORS, get_integrator
-from ..mobility import BACKENDS, DEFAULT_BACKEND, KERNELS, backend_class
+from ..mobility import BACKENDS, DEFAULT_BACKEND, KERNELS, backend_option_names
 from ..params import PhysicalParams
 from ..setups import SETUPS
 from .errors import ConfigError, describe_errors
@@ -145,6 +145,13 @@ class PhysicsConfig(_Table):
     g: float = _field(_default("g"), "Gravitational acceleration g [m/s^2], > 0. Default 9.81.", gt=0)
     theta_deg: float = _field(_default("theta_deg"), "Slope angle theta [deg], strictly between 0 and 90. Default 45.", gt=0, lt=90)
     polydispersity: float = _field(_default("polydispersity"), "Radii uniform in a_p (1 +- this), in [0, 1). Default 0.05.", ge=0, lt=1)
+    slope_friction: float | None = _field(
+        None,
+        "Coulomb friction coefficient of the slope contact, >= 0 (beyond the paper; a particle on the slope is held "
+        "until the force along it exceeds this times its normal load, then driven by the excess). Default none: the "
+        "paper's frictionless slope.",
+        ge=0,
+    )
 
     @model_validator(mode="after")
     def _physical(self) -> PhysicsConfig:
@@ -162,6 +169,7 @@ class PhysicsConfig(_Table):
             g=self.g,
             theta_deg=self.theta_deg,
             polydispersity=self.polydispersity,
+            slope_friction=self.slope_friction or 0.0,
         )
 
 
@@ -233,7 +241,7 @@ class RunSettings(_Table):
     def _known_options(self) -> RunSettings:
         for what, name, given, allowed in (
             ("integrator", self.integrator, self.integrator_options, get_integrator(self.integrator).options()),
-            ("back end", self.backend, self.backend_options, backend_class(self.backend).option_names()),
+            ("back end", self.backend, self.backend_options, backend_option_names(self.backend, self.kernel)),
         ):
             unknown = sorted(set(given) - set(allowed))
             if unknown:

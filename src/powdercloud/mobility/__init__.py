@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from .base import MobilityOperator
 from .kernels import FREE_SPACE_KERNELS, KERNELS, Kernel, free_space_kernel, get_kernel
 from .reference import mobility_matrix
-from .registry import BACKENDS, DEFAULT_BACKEND, backend_class, make_mobility, resolved_options
+from .registry import BACKENDS, DEFAULT_BACKEND, backend_class, backend_option_names, make_mobility, resolved_options
 
 __all__ = [
     "KERNELS",
@@ -48,6 +48,7 @@ __all__ = [
     "get_kernel",
     "free_space_kernel",
     "backend_class",
+    "backend_option_names",
     "make_mobility",
     "resolved_options",
     "mobility_product",

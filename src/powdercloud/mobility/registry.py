@@ -9,10 +9,11 @@ one implementation of ``rpy-wall``) is thus the second class of ``numba`` and of
 near-wall variant (:mod:`.wall_lub`, ``rpy-wall-lub``) the third; the other back ends have no class
 for them and say so.
 
-A back end's options (``[run.backend_options]``) are those of its first class.  Another class of
-the back end takes those among them that it declares too and ignores the rest, which set up what it
-does not do (the wall sum takes ``numba``'s precision, not ``auto``'s crossover); an option the first class does not know is an
-error.  What the geometry gives, the plane the positions lie in, is not an option: every operator
+A back end's options (``[run.backend_options]``) are those of its first class, and for a kernel that
+another class serves, that class's own too (``rpy-wall-lub``'s roughness ``min_gap``).  Another class
+of the back end takes those among them that it declares and ignores the rest, which set up what it
+does not do (the wall sum takes ``numba``'s precision, not ``auto``'s crossover); an option neither
+class knows is an error (:func:`backend_option_names`).  What the geometry gives, the plane the positions lie in, is not an option: every operator
 takes it (:class:`~.base.MobilityOperator`), and the kernels that do not feel the slope ignore it.
 """
 
@@ -27,7 +28,7 @@ from numpy.typing import ArrayLike
 from .base import MobilityOperator
 from .kernels import Kernel, get_kernel
 
-__all__ = ["BACKENDS", "DEFAULT_BACKEND", "backend_class", "make_mobility", "resolved_options"]
+__all__ = ["BACKENDS", "DEFAULT_BACKEND", "backend_class", "backend_option_names", "make_mobility", "resolved_options"]
 
 BACKENDS: dict[str, tuple[str, ...]] = {
     "numba": (
@@ -89,6 +90,18 @@ def backend_class(name: str, kernel: str | Kernel | None = None) -> type[Mobilit
             return cls
     others = [b for b in BACKENDS if b != name and _serves(b, k)]
     raise ValueError(f"kernel {k.name!r} is not available with back end {name!r}; back ends that have it: {', '.join(others) or 'none'}")
+
+
+def backend_option_names(backend: str, kernel: str | Kernel) -> dict[str, Any]:
+    """The options a run of ``kernel`` may give back end ``backend``, with their defaults: its first
+    class's, and those of the class that serves the kernel (module docstring).  A kernel the back end
+    does not serve leaves its first class's (the kernel's own check says what is wrong)."""
+    names = dict(backend_class(backend).option_names())
+    try:
+        names.update(backend_class(backend, kernel).option_names())
+    except ValueError:
+        pass
+    return names
 
 
 def _taken(backend: str, cls: type[MobilityOperator], options: Mapping[str, Any]) -> dict[str, Any]:

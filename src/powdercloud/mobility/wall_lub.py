@@ -30,18 +30,21 @@ results scale: by ~4 / ln(a / gap) along the wall (Goldman, Cox & Brenner, Chem.
 653-660, 1967, give 3.7 / ln for a sphere in a shear flow) and in proportion to the gap normal to it
 (docs/model.md: the construction, its errors and its limits).
 
-Gaps below :data:`MIN_GAP` (a sphere resting on the slope, or pressed into it by the contact spring)
-count as that gap: a roughness, without which a sphere touching the wall could not move along it.
+Gaps below the roughness ``min_gap`` (the operator's option, default :data:`MIN_GAP`; a sphere resting
+on the slope, or pressed into it by the contact spring) count as that gap: without it a sphere touching
+the wall could not move along it.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from .direct import DEFAULT_PRECISION
 from .wall import WallMobility, self_wall
 
 __all__ = [
@@ -57,8 +60,9 @@ __all__ = [
 ]
 
 MIN_GAP = 0.01
-"""The smallest gap between a sphere and the wall the mobility sees, in units of its radius: the
-roughness.  A sphere resting on the slope has 0.296 of its free mobility along it and 0.0098 normal to it."""
+"""The default smallest gap between a sphere and the wall the mobility sees, in units of its radius: the
+roughness (the operator's option ``min_gap``).  A sphere resting on the slope has 0.296 of its free
+mobility along it and 0.0098 normal to it (0.220 and 0.0010 at a gap of 0.001, 0.442 and 0.087 at 0.1)."""
 
 BLEND = (0.01, 1.2)
 """The gaps (in units of a) between which the parallel mobility passes from Goldman, Cox & Brenner's
@@ -159,16 +163,18 @@ def parallel_mobility(h):
 
 
 @numba.njit(cache=True)
-def self_mobility(h):
+def self_mobility(h, min_gap=MIN_GAP):
     """The exact self-mobility (parallel, normal) of a sphere at height ``h`` (in units of a) over its free
-    one, gaps below :data:`MIN_GAP` counting as it (the kernel's; a sphere pressed into the wall too)."""
-    h = max(h, 1.0 + MIN_GAP)
+    one, gaps below ``min_gap`` (the roughness, in units of a) counting as it (the kernel's; a sphere
+    pressed into the wall too)."""
+    h = max(h, 1.0 + min_gap)
     return parallel_mobility(h), brenner_normal(h)
 
 
 @numba.njit  # not cached: it inlines wall.self_wall, whose changes numba's cache would not see
-def damping(z, radii, scale, extra):
-    """The kernel's per-particle factors (module docstring), for heights ``z`` (>= the radii) and radii.
+def damping(z, radii, min_gap, scale, extra):
+    """The kernel's per-particle factors (module docstring), for heights ``z`` (>= the radii), radii and
+    the roughness ``min_gap`` (in units of the radius).
 
     Fills ``scale`` (3, N) with ``c`` and ``extra`` (3, N) with ``D``, in the units of the mobility
     (1 / (6π a) for the free one), x and y along the wall, z normal to it.  Particles at the same gap
@@ -177,9 +183,9 @@ def damping(z, radii, scale, extra):
     last_h = -1.0
     par = nor = 0.0
     for i in range(z.shape[0]):
-        h = max(z[i] / radii[i], 1.0 + MIN_GAP)
+        h = max(z[i] / radii[i], 1.0 + min_gap)
         if h != last_h:
-            par, nor = self_mobility(h)
+            par, nor = self_mobility(h, min_gap)
             last_h = h
         sb_par, sb_nor = self_wall(z[i], radii[i])  # in units of 1 / (8π a): mu_SB = 1 + (3/4) sb
         free = 1.0 / (6.0 * math.pi * radii[i])
@@ -193,14 +199,30 @@ def damping(z, radii, scale, extra):
 class LubricatedWallMobility(WallMobility):
     """The ``rpy-wall-lub`` mobility: :class:`~.wall.WallMobility`'s direct sum, congruent to the exact
     self-mobilities near the wall (module docstring).  A class of the back ends ``numba`` and ``auto``
-    (:mod:`.registry`); no options; the planes as for ``rpy-wall``.
+    (:mod:`.registry`); the planes as for ``rpy-wall``.
+
+    Parameters
+    ----------
+    radii, dim, kernel, precision
+        As for :class:`~.wall.WallMobility`.
+    min_gap : float
+        The slope's roughness: the smallest gap between a sphere and the slope the mobility sees, in
+        units of the sphere's radius, in (0, 1]. Default :data:`MIN_GAP` (0.01).
     """
 
     kernels = ("rpy-wall-lub",)
 
+    def __init__(self, radii, dim: int, kernel=None, precision: str = DEFAULT_PRECISION, min_gap: float = MIN_GAP, **options: Any) -> None:
+        super().__init__(radii, dim, kernel, precision=precision, **options)
+        min_gap = float(min_gap)
+        if not 0.0 < min_gap <= 1.0:
+            raise ValueError(f"min_gap, the slope's roughness in units of a sphere's radius, must be in (0, 1]; got {min_gap!r}")
+        self.min_gap = min_gap
+        self.options = {**self.options, "min_gap": min_gap}
+
     def _sum(self, p: NDArray[np.float64], f: NDArray[np.float64]) -> NDArray[np.float64]:
         z = np.maximum(p[2], self.radii)  # the Swan-Brady mobility of the heights it holds for
         scale, extra = np.empty_like(p), np.empty_like(p)
-        damping(z, self.radii, scale, extra)
+        damping(z, self.radii, self.min_gap, scale, extra)
         inner = super()._sum(np.stack([p[0], p[1], z]), scale * f)
         return scale * inner + extra * f

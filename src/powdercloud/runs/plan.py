@@ -100,7 +100,7 @@ class RunPlan:
                 f"set-up     {c.setup.name} (plane {self.resolved.plane}), N = {n}, {where}",
                 f"physics    a_p = {c.physics.a_p_mm:g} mm, rho_p = {p.rho_p:g} kg/m^3, rho_f = {p.rho_f:g} kg/m^3, "
                 f"mu = {p.mu:.4g} Pa s, k_n = {p.k_n:g} N/m, g = {p.g:g} m/s^2, theta = {p.theta_deg:g} deg, "
-                f"polydispersity {p.polydispersity:g}",
+                f"polydispersity {p.polydispersity:g}, slope " + (f"friction {p.slope_friction:g} (Coulomb)" if p.slope_friction else "frictionless"),
                 f"derived    gamma = {p.gamma:.4g}, v_s = {p.v_s:.4g} m/s, time unit mu a_p / k_n = {p.time_unit:.4g} s",
                 f"time       t_end = {c.run.t_end_ms:g} ms, frames every {c.run.frame_interval_ms:g} ms ({s.n_frames} frames), {s.step_text}{steps}",
                 f"method     kernel {c.run.kernel}, back end {c.run.backend} ({options(s.backend_options)}), "

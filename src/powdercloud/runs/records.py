@@ -152,6 +152,8 @@ class PhysicsRecord(Record):
     g: float
     theta_deg: float
     polydispersity: float
+    slope_friction: float = 0.0
+    """0 in the manifests of runs made before the slope had friction to choose."""
     gamma: float
     v_s: float
     time_unit: Positive
@@ -170,6 +172,7 @@ class PhysicsRecord(Record):
             g=self.g,
             theta_deg=self.theta_deg,
             polydispersity=self.polydispersity,
+            slope_friction=self.slope_friction,
         )
 
 

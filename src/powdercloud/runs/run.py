@@ -216,7 +216,8 @@ class Run:
             f"status     {self._state_text()}",
             f"set-up     {setup.name}{f' ({setup.label})' if setup.label else ''} (plane {setup.plane}), N = {setup.n}, {origin}",
             f"a_p        {cfg.physics.a_p_mm:g} mm; gamma = {res.gamma:.4g}; v_s = {res.v_s_m_s:.4g} m/s "
-            f"({regime(params, res.v_s_m_s).text()}); theta = {res.physics_si.theta_deg:g} deg",
+            f"({regime(params, res.v_s_m_s).text()}); theta = {res.physics_si.theta_deg:g} deg"
+            + (f"; slope friction {res.physics_si.slope_friction:g} (Coulomb)" if res.physics_si.slope_friction else ""),
             f"method     kernel {res.kernel}, back end {res.backend}, integrator {res.integrator}, {res.step_text}"
             + ("" if (b := self.manifest.batch) is None else f"; batched, slot {b.slot + 1} of {len(b.group)}"),
             *([f"forces     {'; '.join(f'{f.function} {json.dumps(f.params)}' for f in res.forces)}"] if res.forces else []),
