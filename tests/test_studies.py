@@ -149,3 +149,45 @@ def test_every_rule_is_measured_on_every_run(falling_rules, tmp_path):
     row = summary["series"]["phi0.05"]["rules"]["major0.1-link2"]
     assert row["torus_fall"]["events"] == 0  # no torus within a few R0 of fall
     assert "| phi0.05 (a/R0 = 0.055) | 0.1 | 2 |" in falling_rules.table(summary)
+
+
+def test_matched_wall_study_stops_each_circle_at_two_radii_and_counts_over_replicas(tmp_path):
+    """studies/wall.py on tiny runs: each circle is analysed to the first frame at which its front has
+    advanced 2 R0 (here R0 of a 30-particle circle, so the short runs reach it with the paper's kernel),
+    a case's replicas pool with Student's t interval, and the variants are told apart by their options."""
+    path = Path(__file__).resolve().parent.parent / "studies" / "wall.py"
+    spec = importlib.util.spec_from_file_location("wall_study", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    tiny = {"setup.n": 30, "run.t_end_ms": 0.4, "run.frame_interval_ms": 0.02}
+    for replica in (0, 1):
+        runs.start("circle", tmp_path / "e" / "paper" / f"r{replica:02d}", overrides={**tiny, "setup.replica": replica})
+        runs.start(
+            "circle",
+            tmp_path / "e" / "rough" / f"r{replica:02d}",
+            overrides={
+                **tiny,
+                "setup.replica": replica,
+                "run.kernel": "rpy-wall-lub",
+                "run.backend_options": {"min_gap": 0.1},
+                "physics.slope_friction": 0.2,
+            },
+        )
+    runs.start("triangle", tmp_path / "e" / "tri" / "r00", overrides={"setup.n": 60, "run.t_end_ms": 0.1, "run.frame_interval_ms": 0.005})
+    cases, drawn = study.measure(tmp_path / "e")
+    assert set(cases) == {"circle/paper", "circle/rpy-wall-lub, roughness 0.1 a, friction 0.2", "triangle/paper"}
+    paper = cases["circle/paper"]
+    assert paper["replicas"] == 2 and paper["measures"]["reached"] == {"yes": 2, "of": 2}
+    for row in paper["runs"].values():
+        assert 2.0 <= row["advance_R0"] < 2.5  # the first frame past two radii, not the run's end
+    t = paper["measures"]["t_match_ms"]
+    values = np.array(t["values"])
+    half = 12.706 * values.std(ddof=1) / np.sqrt(2)  # Student's t at 95 %, one degree of freedom
+    assert (t["low"], t["high"]) == pytest.approx((values.mean() - half, values.mean() + half))
+    assert cases["circle/rpy-wall-lub, roughness 0.1 a, friction 0.2"]["measures"]["reached"]["yes"] == 0  # the slope holds it back
+    assert "head_tail" in cases["triangle/paper"]["runs"]["tri/r00"]
+    with study.figure_formats(".png"):
+        study.fig_advance(drawn, tmp_path / "out" / "advance")
+        study.fig_cases(drawn, tmp_path / "out")
+    assert (tmp_path / "out" / "matched_snapshots_circle.png").stat().st_size > 1000
+    assert "| paper | 2 |" in study.table(cases, "circle")
