@@ -4,11 +4,13 @@ varied, and a dilute series that separates N from a/R0 (docs/falling.md, "The ru
     python studies/falling_rules.py              # runs what is missing into runs/falling_rules/, then writes docs/falling/rules.json
     python studies/falling_rules.py --draw-only  # only measures the runs there are
 
-N = 300, :data:`SEEDS` seeds, at the volume fraction of docs/falling.md (0.05) and at :data:`DILUTE`
-(the same particles in a ball 5^(1/3) times as wide, so a/R0 falls by that factor at the same N),
-each run for the fall of studies/falling.py (300 initial radii at its initial speed) with its step
-bound.  Every run is measured under every pair of the thresholds :data:`MAJOR_FRACTIONS` (the share
-of N a cluster needs to be a part of the cloud) and :data:`LINK_SPACINGS` (the clustering's linking
+The series (:data:`SERIES`): N = 300, five seeds, at the volume fraction of docs/falling.md (0.05) and
+at :data:`DILUTE` (the same particles in a ball 5^(1/3) times as wide, so a/R0 falls by that factor
+at the same N), each run for the fall of studies/falling.py (one span: 300 initial radii at its
+initial speed) with its step bound; and N = 1000 at :data:`DILUTE`, three seeds, two spans (its
+counterpart at 0.05 is docs/falling.md's N = 1000, the same packings shrunk).  Every run is measured
+under every pair of the thresholds :data:`MAJOR_FRACTIONS` (the share of N a cluster needs to be a
+part of the cloud) and :data:`LINK_SPACINGS` (the clustering's linking
 length in initial mean spacings); the defaults are 0.1 and 2.
 """
 
@@ -29,10 +31,6 @@ from powdercloud.analysis.verdicts import bootstrap
 from powdercloud.params import PhysicalParams
 from powdercloud.runs.files import MANIFEST
 
-N = 300
-"""The clouds' size (the study runs in minutes at it)."""
-SEEDS = 5
-"""Seeds per volume fraction."""
 DILUTE = 0.01
 """The dilute series' volume fraction (the default clouds' is 0.05)."""
 MAJOR_FRACTIONS = (0.05, 0.1, 0.2)
@@ -41,17 +39,21 @@ LINK_SPACINGS = (1.5, 2.0, 3.0)
 """Linking lengths in initial mean spacings d0."""
 
 
+SERIES = {"n300-phi0.05": (300, 0.05, 5, 1), f"n300-phi{DILUTE:g}": (300, DILUTE, 5, 1), f"n1000-phi{DILUTE:g}": (1000, DILUTE, 3, 2)}
+"""Each series: label -> (N, volume fraction, seeds, spans of FALL)."""
+
+
 def plan() -> dict[str, dict]:
     """Every run: folder name -> its config (as ``powdercloud.runs.start`` takes it)."""
     params = PhysicalParams()
     out = {}
-    for seed in range(SEEDS):
-        radius05 = setups.sphere(N, params=params, seed=seed).info["R"]
-        for label, radius0 in (("phi0.05", radius05), (f"phi{DILUTE:g}", radius05 * (0.05 / DILUTE) ** (1 / 3))):
-            span = t_end(N, radius0, params)
-            out[f"n{N}-{label}-s{seed}"] = {
-                "setup": {"name": "sphere", "n": N, "seed": seed, "size_mm": radius0 * params.a_p * 1e3},
-                "run": {"t_end_ms": span * 1e3, "frame_interval_ms": span * 1e3 / FRAMES, "dt_s": step_bound(N, radius0, params)},
+    for label, (n, fraction, seeds, spans) in SERIES.items():
+        for seed in range(seeds):
+            radius0 = setups.sphere(n, params=params, seed=seed).info["R"] * (0.05 / fraction) ** (1 / 3)
+            span = t_end(n, radius0, params)
+            out[f"{label}-s{seed}"] = {
+                "setup": {"name": "sphere", "n": n, "seed": seed, "size_mm": radius0 * params.a_p * 1e3},
+                "run": {"t_end_ms": spans * span * 1e3, "frame_interval_ms": span * 1e3 / FRAMES, "dt_s": step_bound(n, radius0, params)},
             }
     return out
 
@@ -88,16 +90,17 @@ def measure(root: Path) -> dict:
             events = falling_measures(traj, ClusterRule(link_spacings=link, major_fraction=major)).events
             per_run[name][f"major{major:g}-link{link:g}"] = {"torus_fall": events.torus_fall, "breakup_fall": events.breakup_fall}
     series = {}
-    for label in ("phi0.05", f"phi{DILUTE:g}"):
-        names = [k for k in per_run if f"-{label}-" in k]
+    for label, (n, fraction, _, spans) in SERIES.items():
+        names = [k for k in per_run if k.startswith(f"{label}-s")]
         if not names:
             continue
         rules = {}
         for major, link in itertools.product(MAJOR_FRACTIONS, LINK_SPACINGS):
             key = f"major{major:g}-link{link:g}"
             rules[key] = {event: _interval([per_run[k][key][event] for k in names]) for event in ("torus_fall", "breakup_fall")}
-        series[label] = {"runs": len(names), "a_over_R0": float(np.mean([per_run[k]["a_over_R0"] for k in names])), "rules": rules}
-    return {"n": N, "fall": FALL, "major_fractions": MAJOR_FRACTIONS, "link_spacings": LINK_SPACINGS, "per_run": per_run, "series": series}
+        a_over_r0 = float(np.mean([per_run[k]["a_over_R0"] for k in names]))
+        series[label] = {"n": n, "volume_fraction": fraction, "fall": spans * FALL, "runs": len(names), "a_over_R0": a_over_r0, "rules": rules}
+    return {"major_fractions": MAJOR_FRACTIONS, "link_spacings": LINK_SPACINGS, "per_run": per_run, "series": series}
 
 
 def table(summary: dict) -> str:

@@ -131,8 +131,10 @@ def test_the_dilute_series_keeps_the_particles_and_widens_the_ball(falling_rules
     from powdercloud import setups
 
     plan = falling_rules.plan()
-    assert len(plan) == 2 * falling_rules.SEEDS
+    assert len(plan) == sum(seeds for _, _, seeds, _ in falling_rules.SERIES.values())
     dense, dilute = plan["n300-phi0.05-s1"], plan["n300-phi0.01-s1"]
+    big = plan["n1000-phi0.01-s1"]
+    assert big["run"]["t_end_ms"] / big["run"]["frame_interval_ms"] == pytest.approx(2 * 200)  # two spans
     assert dilute["setup"]["size_mm"] / dense["setup"]["size_mm"] == pytest.approx(5 ** (1 / 3))
     cloud = setups.sphere(300, dilute["setup"]["size_mm"] / 5.0, seed=1)
     assert cloud.info["volume_fraction"] == pytest.approx(falling_rules.DILUTE, rel=1e-9)
@@ -146,9 +148,10 @@ def test_every_rule_is_measured_on_every_run(falling_rules, tmp_path):
     summary = falling_rules.measure(tmp_path)
     rules = len(falling_rules.MAJOR_FRACTIONS) * len(falling_rules.LINK_SPACINGS)
     assert list(summary["per_run"]) == ["n300-phi0.05-s0"] and len(summary["per_run"]["n300-phi0.05-s0"]) == 2 + rules
-    row = summary["series"]["phi0.05"]["rules"]["major0.1-link2"]
+    row = summary["series"]["n300-phi0.05"]["rules"]["major0.1-link2"]
     assert row["torus_fall"]["events"] == 0  # no torus within a few R0 of fall
-    assert "| phi0.05 (a/R0 = 0.055) | 0.1 | 2 |" in falling_rules.table(summary)
+    assert list(summary["series"]) == ["n300-phi0.05"]  # the series with no runs here are left out
+    assert "| n300-phi0.05 (a/R0 = 0.055) | 0.1 | 2 |" in falling_rules.table(summary)
 
 
 def test_matched_wall_study_stops_each_circle_at_two_radii_and_counts_over_replicas(tmp_path):
