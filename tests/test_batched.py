@@ -218,6 +218,13 @@ def test_a_spec_that_cannot_batch_is_refused_with_what_to_set(run_table, sweep, 
     EnsembleSpec(base={"run": run_table}, sweeps=(sweep,))  # the same runs on dask
 
 
+def test_a_spec_with_slope_friction_is_refused_by_the_frictionless_batched_engine():
+    batched = {"integrator": "euler", "backend": "jax"}
+    with pytest.raises(EnsembleSpecError, match="has a frictionless slope.*physics.slope_friction = 0.5; use executor 'dask'"):
+        EnsembleSpec(base={"run": batched}, sweeps=({"physics.slope_friction": [0.5]},), executor="batched")
+    EnsembleSpec(base={"run": batched}, sweeps=({"physics.slope_friction": [0.5]},))
+
+
 def test_the_executor_is_checked_in_files_on_the_command_line_and_in_folders(spec, spec_file, tmp_path):
     with pytest.raises(EnsembleSpecError, match="ensemble.executor = 'gpu': choose one of dask, batched"):
         EnsembleSpec(executor="gpu")

@@ -34,8 +34,8 @@ Executors: ``"dask"`` (the default) runs every member as its own task on the CPU
 ``setup.seed`` and ``setup.replica`` (:meth:`EnsembleSpec.groups`) together, in one JAX program
 (:mod:`.batched`).  A batched ensemble integrates with explicit Euler in JAX, so each of its
 members must say ``run.integrator = "euler"`` and ``run.backend = "jax"``, with a kernel of the
-separation alone (paper, rpy, none), and no external forces (``[[base.forces]]``); one that does
-not is refused, naming what to set.
+separation alone (paper, rpy, none), no external forces (``[[base.forces]]``) and no slope friction;
+one that does not is refused, naming what to set.
 """
 
 from __future__ import annotations
@@ -227,7 +227,8 @@ class EnsembleSpec:
         EnsembleSpecError
             If a member cannot be batched: its integrator is not ``euler``, its back end not ``jax``,
             its kernel not one of :data:`~powdercloud.batched.BATCHED_KERNELS`, or it has external
-            forces (the JAX engine computes gravity and contacts only); the message says what to set.
+            forces or slope friction (the JAX engine computes gravity and frictionless contacts only);
+            the message says what to set.
         """
         groups: dict[str, list[Member]] = {}
         for config, members in self._cases():
@@ -237,6 +238,11 @@ class EnsembleSpec:
                     f"ensemble.executor = 'batched' computes gravity and contacts only, but case {members[0].case!r} has "
                     f"external forces ({', '.join(f.function for f in config.forces)}); use executor 'dask', or remove "
                     "[[base.forces]]"
+                )
+            if config.physics.slope_friction:
+                raise EnsembleSpecError(
+                    f"ensemble.executor = 'batched' has a frictionless slope, but case {members[0].case!r} has "
+                    f"physics.slope_friction = {config.physics.slope_friction:g}; use executor 'dask', or remove it"
                 )
             for key, value, want in (
                 ("integrator", run.integrator, ("euler",)),
