@@ -7,16 +7,19 @@
 Two ensembles, run on Dask like any other (finished members are skipped, interrupted ones resumed):
 ``examples/wall_matched.toml`` (the circle and the triangle at a_p = 5 mm, N = 2000, with
 ``rpy-wall-lub`` and ``rpy-wall``, three replicas) and ``examples/wall_variants.toml`` (``rpy-wall-lub``
-with the roughness gap at 0.001 and 0.1 a, and with Coulomb friction 0.5 on the slope contact).
+with the roughness gap at 0.001 and 0.1 a, and with Coulomb friction 0.5 on the slope contact; and the
+control, the paper's kernel on the same circles, with frames close enough to catch its two radii).
 
-The rules, written before the runs were analysed:
+The rules (docs/beyond.md says how the crescent's came to be what it is):
 
 * **Matched displacement (circle).** Each run is analysed over [0, t_2], t_2 the first frame at which
   its front (the readings' default, the foremost particle) has advanced two initial radii R0 of the
   circle (R0 = 68 a_p at N = 2000); the head series' 20 samples are spread over that span. A run that
   never gets there is analysed to its end and says so (``reached`` false).
-* **A crescent forms** when the largest head at t_2 holds at most a quarter of the particles and is at
-  least twice as wide as thick (w_h / l_h >= 2; the paper's crescent is about 4 and holds ~5 %).
+* **A crescent forms** when the largest head at t_2 is at least three times as wide as thick
+  (w_h / l_h >= 3; the paper's crescent is about 4, §4.2). Each wall case is also compared with the
+  control replica by replica (the same packings): the paired differences of w_h / l_h, of the largest
+  head's share of N and of the mean front speed at t_2.
 * **Several heads form** when two or more heads are found at half or more of the samples of the
   second half of the span.
 * **The head-tail structure persists (triangle)** when the head is more than twice as thick as the
@@ -57,7 +60,10 @@ ROOT = Path(__file__).resolve().parent.parent
 ENSEMBLES = ("wall_matched", "wall_variants")
 ADVANCE = 2.0
 """The matched displacement: the front's advance in initial radii of the circle."""
-CRESCENT_SHARE, CRESCENT_ASPECT = 0.25, 2.0
+CRESCENT_ASPECT = 3.0
+CONTROL = "circle/paper"
+"""The free-space control the wall cases are paired with."""
+PAIRED = ("aspect_end", "main_share_end", "v_f_mean")
 HEAD_TAIL = 2.0
 """The paper's "more than twice": head over tail thickness (§3.3)."""
 
@@ -90,6 +96,28 @@ def matched_frame(advance: np.ndarray, target: float) -> int | None:
     return int(hit[0]) if len(hit) else None
 
 
+def crossing_ms(times: np.ndarray, advance: np.ndarray, k: int | None) -> float:
+    """When the advance reached :data:`ADVANCE` [ms], linear between the frames about frame ``k``
+    (the last frame's time if it never did)."""
+    if k is None or k == 0:
+        return float(times[-1 if k is None else 0] * 1e3)
+    return float(np.interp(ADVANCE, advance[k - 1 : k + 1], times[k - 1 : k + 1]) * 1e3)
+
+
+def paired(cases: dict) -> None:
+    """Each wall circle's :data:`PAIRED` measures less the control's, replica by replica (the same
+    packings), as intervals in its ``against_control``."""
+    control = cases.get(CONTROL)
+    if control is None:
+        return
+    by_replica = {name.rsplit("/", 1)[1]: row for name, row in control["runs"].items()}
+    for key, case in cases.items():
+        if case["setup"] != "circle" or key == CONTROL:
+            continue
+        pairs = [(row, by_replica[name.rsplit("/", 1)[1]]) for name, row in case["runs"].items() if name.rsplit("/", 1)[1] in by_replica]
+        case["against_control"] = {m: interval([float(a[m] - b[m]) for a, b in pairs]) for m in PAIRED}
+
+
 def late(values) -> float:
     """Mean over the second half of the samples (NaN-aware)."""
     v = np.asarray(values, float)
@@ -114,7 +142,7 @@ def circle_row(traj) -> tuple[dict, Drawn]:
     v = front.v_f_over_v_s
     row = {
         "reached": k is not None,
-        "t_match_ms": float(frames[-1].time * traj.params.time_unit * 1e3),
+        "t_match_ms": crossing_ms(traj.times, (x - x[0]) / r0, k),
         "advance_R0": float((x[len(frames) - 1] - x[0]) / r0),
         "R0_a_p": r0,
         "v_f_first": float(v[np.isfinite(v)][0]),
@@ -127,7 +155,7 @@ def circle_row(traj) -> tuple[dict, Drawn]:
         "aspect_end": float(aspect),
         "aspect_late": late(hs.aspect),
         "several_heads_share": float(np.mean(second >= 2)),
-        "crescent": bool(main is not None and share <= CRESCENT_SHARE and aspect >= CRESCENT_ASPECT),
+        "crescent": bool(main is not None and aspect >= CRESCENT_ASPECT),
         "several_heads": bool(np.mean(second >= 2) >= 0.5),
     }
     return row, Drawn(traj, res, x, frames[-1], det.in_head)
@@ -274,6 +302,16 @@ def table(cases: dict, setup: str) -> str:
     return "\n".join(lines)
 
 
+def paired_table(cases: dict) -> str:
+    """Each wall circle less the control, replica by replica, as a markdown table."""
+    lines = ["| case | pairs | Δ w_h/l_h at 2 R0 | Δ largest head's share | Δ mean v_f/v_s |", "|---|---|---|---|---|"]
+    for key, c in cases.items():
+        if "against_control" in c:
+            d = c["against_control"]
+            lines.append(f"| {key.split('/', 1)[1]} | {len(d['aspect_end']['values'])} | " + " | ".join(_cell(d[m]) for m in PAIRED) + " |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "ensembles", help="where the ensembles' folders go")
@@ -292,6 +330,7 @@ def main() -> None:
         drawn.update(figs)
     if not cases:
         raise SystemExit(f"no runs of {', '.join(ENSEMBLES)} under {args.runs}; run them first (python studies/wall.py)")
+    paired(cases)
     args.out.mkdir(parents=True, exist_ok=True)
     with figure_formats(".png"):
         fig_advance(drawn, args.out / "matched_front_circle")
@@ -300,7 +339,7 @@ def main() -> None:
     numbers = json.loads(path.read_text()) if path.exists() else {}
     numbers["wall_matched"] = cases
     path.write_text(json.dumps(json_ready(numbers), indent=1) + "\n")
-    print(table(cases, "circle"), table(cases, "triangle"), f"wrote {path} (wall_matched: {len(cases)} cases)", sep="\n\n")
+    print(table(cases, "circle"), paired_table(cases), table(cases, "triangle"), f"wrote {path} (wall_matched: {len(cases)} cases)", sep="\n\n")
 
 
 if __name__ == "__main__":

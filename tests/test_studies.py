@@ -185,10 +185,15 @@ def test_matched_wall_study_stops_each_circle_at_two_radii_and_counts_over_repli
         assert 2.0 <= row["advance_R0"] < 2.5  # the first frame past two radii, not the run's end
     t = paper["measures"]["t_match_ms"]
     values = np.array(t["values"])
-    half = 12.706 * values.std(ddof=1) / np.sqrt(2)  # Student's t at 95 %, one degree of freedom
+    half = 12.7062047362 * values.std(ddof=1) / np.sqrt(2)  # Student's t at 95 %, one degree of freedom
     assert (t["low"], t["high"]) == pytest.approx((values.mean() - half, values.mean() + half))
     assert cases["circle/rpy-wall-lub, roughness 0.1 a, friction 0.2"]["measures"]["reached"]["yes"] == 0  # the slope holds it back
     assert "head_tail" in cases["triangle/paper"]["runs"]["tri/r00"]
+    study.paired(cases)
+    slowed = cases["circle/rpy-wall-lub, roughness 0.1 a, friction 0.2"]["against_control"]["v_f_mean"]
+    assert len(slowed["values"]) == 2 and max(slowed["values"]) < 0  # replica by replica, the slope is slower
+    assert "against_control" not in cases["circle/paper"]
+    assert "| rpy-wall-lub, roughness 0.1 a, friction 0.2 | 2 |" in study.paired_table(cases)
     with study.figure_formats(".png"):
         study.fig_advance(drawn, tmp_path / "out" / "advance")
         study.fig_cases(drawn, tmp_path / "out")
