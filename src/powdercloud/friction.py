@@ -3,12 +3,9 @@
 A particle that touches the slope carries a normal load ``N_i`` on it, and the slope resists the
 force that pushes the particle along it, ``F_t`` (its weight's component down the slope, the
 contact springs of its neighbours, external forces), up to ``mu N_i`` (Amontons–Coulomb, coefficient
-``mu``): the force that reaches the mobility is
-
-    F_t' = F_t max(0, 1 - mu N_i / |F_t|),
-
-so a particle whose load along the slope is below ``mu N_i`` stays where it is (static friction) and
-one above it is driven by ``|F_t| - mu N_i`` (sliding, kinetic friction of the same coefficient). The
+``mu``): the force that reaches the mobility is ``F_t' = F_t max(0, 1 - mu N_i / |F_t|)``, so a
+particle whose load along the slope is below ``mu N_i`` stays where it is (static friction) and one
+above it is driven by ``|F_t| - mu N_i`` (sliding, kinetic friction of the same coefficient). The
 normal load is
 
 * in the plane of the slope (``xy``), where the monolayer rests on it: the normal part of the buoyant
