@@ -154,6 +154,7 @@ def circle_row(traj) -> tuple[dict, Drawn]:
         "l_h_end": main.l_h if main else math.nan,
         "aspect_end": float(aspect),
         "aspect_late": late(hs.aspect),
+        "one_head_share": float(np.mean(hs.count == 1)),
         "several_heads_share": float(np.mean(second >= 2)),
         "crescent": bool(main is not None and aspect >= CRESCENT_ASPECT),
         "several_heads": bool(np.mean(second >= 2) >= 0.5),
@@ -234,16 +235,16 @@ def fig_advance(drawn: dict, path: Path) -> None:
 
 
 def fig_cases(drawn: dict, out: Path) -> None:
-    """The circle's front speed by case (mean and spread over replicas, to matched displacement), its
-    snapshots at matched displacement (replica 0), and the triangle's last frames."""
+    """The wall circles' front speed by case (mean and spread over replicas, to matched displacement),
+    the circles' snapshots at matched displacement (replica 0), and the triangle's last frames."""
     curves = []
     for key, items in drawn.items():
-        if not key.startswith("circle/"):
-            continue
+        if not key.startswith("circle/") or key == CONTROL:
+            continue  # the control runs at 50-60 v_s: numbers.json has it
         n = min(len(d.res.measures.front.times) for d in items)
         v = np.array([d.res.measures.front.v_f_over_v_s[:n] for d in items])
         curves.append(F.Curve(items[0].res.measures.front.times[:n], np.nanmean(v, 0), np.nanstd(v, 0) if len(v) > 1 else None, label=key[7:]))
-    F.fig_front_speed(curves, out / "matched_speed_circle", title="Circle on the no-slip slope, to two initial radii: mean ± sd over replicas")
+    F.fig_front_speed(curves, out / "matched_speed_circle", title="Circle on the no-slip slope, to two radii (mean ± sd, 3 replicas)")
     for setup, plane in (("circle", "xy"), ("triangle", "xz")):
         snaps = [
             F.Snapshot(d.frame.positions, d.traj.config.radii, float(d.frame.time * d.traj.params.time_unit), head=d.mask, label=key.split("/", 1)[1])
@@ -251,15 +252,16 @@ def fig_cases(drawn: dict, out: Path) -> None:
             if key.startswith(setup + "/")
         ]
         if snaps:
-            F.fig_snapshots(
+            fig = F.fig_snapshots(
                 snaps,
-                out / ("matched_snapshots_circle" if setup == "circle" else "matched_triangle"),
+                None,
                 plane=plane,
                 a_p=5e-3,
                 behind=None if plane == "xy" else 120.0,
                 columns=len(snaps) if plane == "xy" else 1,
                 suptitle=f"{setup}, replica 0, " + ("at two initial radii of advance (blue: head)" if plane == "xy" else "at the end"),
             )
+            save_figure(fig, out / ("matched_snapshots_circle" if setup == "circle" else "matched_triangle"), dpi=100)  # many panels
 
 
 def _cell(m: dict, digits: int = 2) -> str:
@@ -272,7 +274,7 @@ def _cell(m: dict, digits: int = 2) -> str:
 
 
 CIRCLE_COLUMNS = (
-    ("t at 2 R0 [ms]", "t_match_ms", 1),
+    ("t at 2 R0 [ms]", "t_match_ms", 2),
     ("v_f/v_s first", "v_f_first", 2),
     ("v_f/v_s mean", "v_f_mean", 2),
     ("v_f/v_s at 2 R0", "v_f_end", 2),
