@@ -7,11 +7,11 @@ varied, and a dilute series that separates N from a/R0 (docs/falling.md, "The ru
 The series (:data:`SERIES`): N = 300, five seeds, at the volume fraction of docs/falling.md (0.05) and
 at :data:`DILUTE` (the same particles in a ball 5^(1/3) times as wide, so a/R0 falls by that factor
 at the same N), each run for the fall of studies/falling.py (one span: 300 initial radii at its
-initial speed) with its step bound; and N = 1000 at :data:`DILUTE`, three seeds, two spans (its
-counterpart at 0.05 is docs/falling.md's N = 1000, the same packings shrunk).  Every run is measured
-under every pair of the thresholds :data:`MAJOR_FRACTIONS` (the share of N a cluster needs to be a
-part of the cloud) and :data:`LINK_SPACINGS` (the clustering's linking
-length in initial mean spacings); the defaults are 0.1 and 2.
+initial speed) with its step bound; and N = 1000 at :data:`DILUTE`, three seeds, three spans, as its
+counterpart at 0.05 in docs/falling.md (the same seeds).  Every run is measured under every pair of
+the thresholds :data:`MAJOR_FRACTIONS` (the share of N a cluster needs to be a part of the cloud) and
+:data:`LINK_SPACINGS` (the clustering's linking length in initial mean spacings); the defaults are
+0.1 and 2.
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ LINK_SPACINGS = (1.5, 2.0, 3.0)
 """Linking lengths in initial mean spacings d0."""
 
 
-SERIES = {"n300-phi0.05": (300, 0.05, 5, 1), f"n300-phi{DILUTE:g}": (300, DILUTE, 5, 1), f"n1000-phi{DILUTE:g}": (1000, DILUTE, 3, 2)}
+SERIES = {"n300-phi0.05": (300, 0.05, 5, 1), f"n300-phi{DILUTE:g}": (300, DILUTE, 5, 1), f"n1000-phi{DILUTE:g}": (1000, DILUTE, 3, 3)}
 """Each series: label -> (N, volume fraction, seeds, spans of FALL)."""
 
 

@@ -134,7 +134,7 @@ def test_the_dilute_series_keeps_the_particles_and_widens_the_ball(falling_rules
     assert len(plan) == sum(seeds for _, _, seeds, _ in falling_rules.SERIES.values())
     dense, dilute = plan["n300-phi0.05-s1"], plan["n300-phi0.01-s1"]
     big = plan["n1000-phi0.01-s1"]
-    assert big["run"]["t_end_ms"] / big["run"]["frame_interval_ms"] == pytest.approx(2 * 200)  # two spans
+    assert big["run"]["t_end_ms"] / big["run"]["frame_interval_ms"] == pytest.approx(3 * 200)  # three spans, as its counterpart
     assert dilute["setup"]["size_mm"] / dense["setup"]["size_mm"] == pytest.approx(5 ** (1 / 3))
     cloud = setups.sphere(300, dilute["setup"]["size_mm"] / 5.0, seed=1)
     assert cloud.info["volume_fraction"] == pytest.approx(falling_rules.DILUTE, rel=1e-9)
