@@ -14,8 +14,9 @@ The rules (docs/beyond.md says how the crescent's came to be what it is):
 
 * **Matched displacement (circle).** Each run is analysed over [0, t_2], t_2 the first frame at which
   its front (the readings' default, the foremost particle) has advanced two initial radii R0 of the
-  circle (R0 = 68 a_p at N = 2000); the head series' 20 samples are spread over that span. A run that
-  never gets there is analysed to its end and says so (``reached`` false).
+  circle (R0 = 68 a_p at N = 2000); the head series' 20 samples are spread over that span. A circle
+  whose run ends before it gets there is extended in place until it does (:func:`extend_to_matched`;
+  ``--draw-only`` does not, and a run that never gets there is analysed to its end with ``reached`` false).
 * **A crescent forms** when the largest head at t_2 is at least three times as wide as thick
   (w_h / l_h >= 3; the paper's crescent is about 4, §4.2). Each wall case is also compared with the
   control replica by replica (the same packings): the paired differences of w_h / l_h, of the largest
@@ -46,6 +47,7 @@ import numpy as np
 from scipy import stats
 
 from powdercloud import figures as F
+from powdercloud import runs
 from powdercloud.analysis import heads
 from powdercloud.analysis.results import RunAnalysis
 from powdercloud.analysis.runs import analyze_trajectory, json_ready
@@ -193,6 +195,27 @@ def interval(values: list) -> dict:
     return out
 
 
+def extend_to_matched(root: Path, tries: int = 3) -> None:
+    """Extend in place each finished circle run of the ensemble folder ``root`` whose front has not yet
+    advanced :data:`ADVANCE` initial radii: to the time its speed over its last five frames says it
+    needs, a tenth more, on its frame grid (bit-identical to a run made that long at once), until it has."""
+    for folder in sorted(root.glob("*/r[0-9][0-9]")):
+        for _ in range(tries):
+            if not ((folder / MANIFEST).exists() and Run(folder).state == "finished"):
+                break
+            traj = read_run(folder)
+            if traj.config.name != "circle":
+                break
+            x = analyze_trajectory(traj).measures.front.x_front / float(traj.config.info["R"])
+            t = traj.times
+            if matched_frame(x - x[0], ADVANCE) is not None:
+                break
+            speed = (x[-1] - x[-6]) / (t[-1] - t[-6])  # [R0 / s]
+            frame = t[1] - t[0]
+            later = t[-1] + 1.1 * (ADVANCE - (x[-1] - x[0])) / speed
+            runs.resume(folder, t_end_ms=math.ceil(later / frame) * frame * 1e3, progress=True)
+
+
 def measure(root: Path) -> tuple[dict, dict]:
     """Every case of the ensemble folder ``root``: its rows per replica and their intervals, and for the
     figures each case's runs, analyses, last frames and head masks."""
@@ -325,6 +348,7 @@ def main() -> None:
     if not args.draw_only:
         for spec in specs:
             print(run_ensemble(spec, args.runs / spec.name, workers=args.workers, progress=True).table())
+            extend_to_matched(args.runs / spec.name)
     cases, drawn = {}, {}
     for spec in specs:
         found, figs = measure(args.runs / spec.name)

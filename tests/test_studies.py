@@ -188,6 +188,11 @@ def test_matched_wall_study_stops_each_circle_at_two_radii_and_counts_over_repli
     half = 12.7062047362 * values.std(ddof=1) / np.sqrt(2)  # Student's t at 95 %, one degree of freedom
     assert (t["low"], t["high"]) == pytest.approx((values.mean() - half, values.mean() + half))
     assert cases["circle/rpy-wall-lub, roughness 0.1 a, friction 0.2"]["measures"]["reached"]["yes"] == 0  # the slope holds it back
+    study.extend_to_matched(tmp_path / "e")  # extended in place until its front gets there
+    extended, drawn = study.measure(tmp_path / "e")
+    assert extended["circle/rpy-wall-lub, roughness 0.1 a, friction 0.2"]["measures"]["reached"]["yes"] == 2
+    assert extended["circle/paper"] == cases["circle/paper"]  # the runs that were there already are left alone
+    cases = extended
     assert "head_tail" in cases["triangle/paper"]["runs"]["tri/r00"]
     study.paired(cases)
     slowed = cases["circle/rpy-wall-lub, roughness 0.1 a, friction 0.2"]["against_control"]["v_f_mean"]
