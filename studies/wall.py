@@ -3,6 +3,7 @@
 
     python studies/wall.py              # run what is missing of both ensembles, then analyse and draw
     python studies/wall.py --draw-only  # analyse the runs there are
+    python studies/wall.py --advance 4  # the circles extended to four radii and measured there too
 
 Two ensembles, run on Dask like any other (finished members are skipped, interrupted ones resumed):
 ``examples/wall_matched.toml`` (the circle and the triangle at a_p = 5 mm, N = 2000, with
@@ -98,12 +99,12 @@ def matched_frame(advance: np.ndarray, target: float) -> int | None:
     return int(hit[0]) if len(hit) else None
 
 
-def crossing_ms(times: np.ndarray, advance: np.ndarray, k: int | None) -> float:
-    """When the advance reached :data:`ADVANCE` [ms], linear between the frames about frame ``k``
-    (the last frame's time if it never did)."""
+def crossing_ms(times: np.ndarray, advance: np.ndarray, k: int | None, target: float) -> float:
+    """When the advance reached ``target`` [ms], linear between the frames about frame ``k`` (the
+    last frame's time if it never did)."""
     if k is None or k == 0:
         return float(times[-1 if k is None else 0] * 1e3)
-    return float(np.interp(ADVANCE, advance[k - 1 : k + 1], times[k - 1 : k + 1]) * 1e3)
+    return float(np.interp(target, advance[k - 1 : k + 1], times[k - 1 : k + 1]) * 1e3)
 
 
 def paired(cases: dict) -> None:
@@ -126,11 +127,12 @@ def late(values) -> float:
     return float(np.nanmean(v[len(v) // 2 :])) if np.isfinite(v[len(v) // 2 :]).any() else math.nan
 
 
-def circle_row(traj) -> tuple[dict, Drawn]:
-    """What the study measures of one circle run at matched displacement, and what the figures draw."""
+def circle_row(traj, advance: float = ADVANCE) -> tuple[dict, Drawn]:
+    """What the study measures of one circle run at the displacement ``advance`` [R0], and what the
+    figures draw."""
     r0 = float(traj.config.info["R"])
     x = analyze_trajectory(traj).measures.front.x_front  # the readings' front [a_p], at every frame
-    k = matched_frame((x - x[0]) / r0, ADVANCE)
+    k = matched_frame((x - x[0]) / r0, advance)
     frames = traj.frames if k is None else traj.frames[: k + 1]
     res = analyze_trajectory(replace(traj, frames=frames))
     front, hs = res.measures.front, res.slope.heads
@@ -144,7 +146,7 @@ def circle_row(traj) -> tuple[dict, Drawn]:
     v = front.v_f_over_v_s
     row = {
         "reached": k is not None,
-        "t_match_ms": crossing_ms(traj.times, (x - x[0]) / r0, k),
+        "t_match_ms": crossing_ms(traj.times, (x - x[0]) / r0, k, advance),
         "advance_R0": float((x[len(frames) - 1] - x[0]) / r0),
         "R0_a_p": r0,
         "v_f_first": float(v[np.isfinite(v)][0]),
@@ -164,7 +166,7 @@ def circle_row(traj) -> tuple[dict, Drawn]:
     return row, Drawn(traj, res, x, frames[-1], det.in_head)
 
 
-def triangle_row(traj) -> tuple[dict, Drawn]:
+def triangle_row(traj, advance: float = ADVANCE) -> tuple[dict, Drawn]:
     """What the study measures of one triangle run: front, frontal angle and head-tail thickness."""
     res = analyze_trajectory(traj)
     sec, front = res.section, res.measures.front
@@ -195,30 +197,37 @@ def interval(values: list) -> dict:
     return out
 
 
-def extend_to_matched(root: Path, tries: int = 3) -> None:
+def extend_to_matched(root: Path, advance: float = ADVANCE) -> None:
     """Extend in place each finished circle run of the ensemble folder ``root`` whose front has not yet
-    advanced :data:`ADVANCE` initial radii: to the time its speed over its last five frames says it
-    needs, a tenth more, on its frame grid (bit-identical to a run made that long at once), until it has."""
+    advanced ``advance`` initial radii (:func:`extend_run`)."""
     for folder in sorted(root.glob("*/r[0-9][0-9]")):
-        for _ in range(tries):
-            if not ((folder / MANIFEST).exists() and Run(folder).state == "finished"):
-                break
-            traj = read_run(folder)
-            if traj.config.name != "circle":
-                break
-            x = analyze_trajectory(traj).measures.front.x_front / float(traj.config.info["R"])
-            t = traj.times
-            if matched_frame(x - x[0], ADVANCE) is not None:
-                break
-            speed = (x[-1] - x[-6]) / (t[-1] - t[-6])  # [R0 / s]
-            frame = t[1] - t[0]
-            later = t[-1] + 1.1 * (ADVANCE - (x[-1] - x[0])) / speed
-            runs.resume(folder, t_end_ms=math.ceil(later / frame) * frame * 1e3, progress=True)
+        extend_run(folder, advance)
 
 
-def measure(root: Path) -> tuple[dict, dict]:
-    """Every case of the ensemble folder ``root``: its rows per replica and their intervals, and for the
-    figures each case's runs, analyses, last frames and head masks."""
+def extend_run(folder: Path, advance: float = ADVANCE, tries: int = 3) -> None:
+    """Extend the finished circle run in ``folder`` in place, if its front has not yet advanced
+    ``advance`` initial radii: to the time its speed over its last five frames says it needs, a tenth
+    more, on its frame grid (bit-identical to a run made that long at once), until it has."""
+    for _ in range(tries):
+        if not ((folder / MANIFEST).exists() and Run(folder).state == "finished"):
+            return
+        traj = read_run(folder)
+        if traj.config.name != "circle":
+            return
+        x = analyze_trajectory(traj).measures.front.x_front / float(traj.config.info["R"])
+        t = traj.times
+        if matched_frame(x - x[0], advance) is not None:
+            return
+        speed = (x[-1] - x[-6]) / (t[-1] - t[-6])  # [R0 / s]
+        frame = t[1] - t[0]
+        later = t[-1] + 1.1 * (advance - (x[-1] - x[0])) / speed
+        runs.resume(folder, t_end_ms=math.ceil(later / frame) * frame * 1e3, progress=True)
+
+
+def measure(root: Path, advance: float = ADVANCE) -> tuple[dict, dict]:
+    """Every case of the ensemble folder ``root`` (the circles at the displacement ``advance`` [R0]):
+    its rows per replica and their intervals, and for the figures each case's runs, analyses, last
+    frames and head masks."""
     cases: dict[str, dict] = {}
     drawn: dict[str, list] = {}
     for folder in sorted(root.glob("*/r[0-9][0-9]")):
@@ -226,7 +235,7 @@ def measure(root: Path) -> tuple[dict, dict]:
             continue  # a run still under way is left for the next time
         traj = read_run(folder)
         setup = traj.config.name
-        row, kept = (circle_row if setup == "circle" else triangle_row)(traj)
+        row, kept = (circle_row if setup == "circle" else triangle_row)(traj, advance)
         key = f"{setup}/{case_label(traj)}"
         case = cases.setdefault(key, {"setup": setup, "kernel": traj.kernel, "replicas": 0, "runs": {}})
         case["min_gap_a"] = traj.method.backend_options.get("min_gap", MIN_GAP) if traj.kernel == "rpy-wall-lub" else None
@@ -297,12 +306,13 @@ def _cell(m: dict, digits: int = 2) -> str:
 
 
 CIRCLE_COLUMNS = (
-    ("t at 2 R0 [ms]", "t_match_ms", 2),
+    ("reached", "reached", 0),
+    ("t at {R} [ms]", "t_match_ms", 2),
     ("v_f/v_s first", "v_f_first", 2),
     ("v_f/v_s mean", "v_f_mean", 2),
-    ("v_f/v_s at 2 R0", "v_f_end", 2),
+    ("v_f/v_s at {R}", "v_f_end", 2),
     ("largest head's share of N", "main_share_end", 2),
-    ("w_h/l_h at 2 R0", "aspect_end", 2),
+    ("w_h/l_h at {R}", "aspect_end", 2),
     ("crescent", "crescent", 0),
     ("several heads", "several_heads", 0),
 )
@@ -316,10 +326,12 @@ TRIANGLE_COLUMNS = (
 )
 
 
-def table(cases: dict, setup: str) -> str:
-    """The cases of one set-up as a markdown table (mean [95 % interval] over replicas)."""
+def table(cases: dict, setup: str, advance: float = ADVANCE) -> str:
+    """The cases of one set-up as a markdown table (mean [95 % interval] over replicas), the circles at
+    the displacement ``advance`` [R0]."""
     columns = CIRCLE_COLUMNS if setup == "circle" else TRIANGLE_COLUMNS
-    lines = ["| case | replicas | " + " | ".join(c[0] for c in columns) + " |", "|---" * (len(columns) + 2) + "|"]
+    head = " | ".join(c[0].format(R=f"{advance:g} R0") for c in columns)
+    lines = ["| case | replicas | " + head + " |", "|---" * (len(columns) + 2) + "|"]
     for key, c in cases.items():
         if c["setup"] == setup:
             cells = [_cell(c["measures"][name], digits) for _, name, digits in columns]
@@ -327,9 +339,9 @@ def table(cases: dict, setup: str) -> str:
     return "\n".join(lines)
 
 
-def paired_table(cases: dict) -> str:
+def paired_table(cases: dict, advance: float = ADVANCE) -> str:
     """Each wall circle less the control, replica by replica, as a markdown table."""
-    lines = ["| case | pairs | Δ w_h/l_h at 2 R0 | Δ largest head's share | Δ mean v_f/v_s |", "|---|---|---|---|---|"]
+    lines = [f"| case | pairs | Δ w_h/l_h at {advance:g} R0 | Δ largest head's share | Δ mean v_f/v_s |", "|---|---|---|---|---|"]
     for key, c in cases.items():
         if "against_control" in c:
             d = c["against_control"]
@@ -343,29 +355,43 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "beyond", help="where numbers.json and the figures go")
     ap.add_argument("--draw-only", action="store_true", help="run nothing; analyse the runs there are")
     ap.add_argument("--workers", type=int, default=None, help="worker processes of the local Dask cluster")
+    ap.add_argument(
+        "--advance",
+        type=float,
+        default=ADVANCE,
+        help=f"the matched displacement in initial radii (default {ADVANCE:g}); another writes wall_matched_<it>R0 and no figures",
+    )
     args = ap.parse_args()
+    key = "wall_matched" if args.advance == ADVANCE else f"wall_matched_{args.advance:g}R0"
     specs = [load_spec(ROOT / "examples" / f"{name}.toml") for name in ENSEMBLES]
     if not args.draw_only:
         for spec in specs:
             print(run_ensemble(spec, args.runs / spec.name, workers=args.workers, progress=True).table())
-            extend_to_matched(args.runs / spec.name)
+            extend_to_matched(args.runs / spec.name, args.advance)
     cases, drawn = {}, {}
     for spec in specs:
-        found, figs = measure(args.runs / spec.name)
+        found, figs = measure(args.runs / spec.name, args.advance)
         cases.update(found)
         drawn.update(figs)
     if not cases:
         raise SystemExit(f"no runs of {', '.join(ENSEMBLES)} under {args.runs}; run them first (python studies/wall.py)")
     paired(cases)
     args.out.mkdir(parents=True, exist_ok=True)
-    with figure_formats(".png"):
-        fig_advance(drawn, args.out / "matched_front_circle")
-        fig_cases(drawn, args.out)
+    if key == "wall_matched":
+        with figure_formats(".png"):
+            fig_advance(drawn, args.out / "matched_front_circle")
+            fig_cases(drawn, args.out)
     path = args.out / "numbers.json"
     numbers = json.loads(path.read_text()) if path.exists() else {}
-    numbers["wall_matched"] = cases
+    numbers[key] = cases
     path.write_text(json.dumps(json_ready(numbers), indent=1) + "\n")
-    print(table(cases, "circle"), paired_table(cases), table(cases, "triangle"), f"wrote {path} (wall_matched: {len(cases)} cases)", sep="\n\n")
+    print(
+        table(cases, "circle", args.advance),
+        paired_table(cases, args.advance),
+        table(cases, "triangle"),
+        f"wrote {path} ({key}: {len(cases)} cases)",
+        sep="\n\n",
+    )
 
 
 if __name__ == "__main__":
