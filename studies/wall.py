@@ -166,7 +166,7 @@ def circle_row(traj, advance: float = ADVANCE) -> tuple[dict, Drawn]:
     return row, Drawn(traj, res, x, frames[-1], det.in_head)
 
 
-def triangle_row(traj, advance: float = ADVANCE) -> tuple[dict, Drawn]:
+def triangle_row(traj) -> tuple[dict, Drawn]:
     """What the study measures of one triangle run: front, frontal angle and head-tail thickness."""
     res = analyze_trajectory(traj)
     sec, front = res.section, res.measures.front
@@ -235,7 +235,7 @@ def measure(root: Path, advance: float = ADVANCE) -> tuple[dict, dict]:
             continue  # a run still under way is left for the next time
         traj = read_run(folder)
         setup = traj.config.name
-        row, kept = (circle_row if setup == "circle" else triangle_row)(traj, advance)
+        row, kept = circle_row(traj, advance) if setup == "circle" else triangle_row(traj)
         key = f"{setup}/{case_label(traj)}"
         case = cases.setdefault(key, {"setup": setup, "kernel": traj.kernel, "replicas": 0, "runs": {}})
         case["min_gap_a"] = traj.method.backend_options.get("min_gap", MIN_GAP) if traj.kernel == "rpy-wall-lub" else None
