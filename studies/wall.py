@@ -51,7 +51,7 @@ from powdercloud import figures as F
 from powdercloud import runs
 from powdercloud.analysis import heads
 from powdercloud.analysis.results import RunAnalysis
-from powdercloud.analysis.runs import analyze_trajectory, json_ready
+from powdercloud.analysis.runs import analyze_trajectory, forefronts, json_ready
 from powdercloud.ensemble import load_spec, run_ensemble
 from powdercloud.figures.kit import figure_formats, new_figure, save_figure, series_styles
 from powdercloud.mobility.wall_lub import MIN_GAP
@@ -82,10 +82,20 @@ class Drawn(NamedTuple):
     mask: np.ndarray | None
 
 
+def roughness(traj) -> float | None:
+    """The roughness gap of a run's near-wall kernel [a], or None for another kernel."""
+    return traj.method.backend_options.get("min_gap", MIN_GAP) if traj.kernel == "rpy-wall-lub" else None
+
+
+def forefront(traj) -> np.ndarray:
+    """x of the front at every frame [a_p], by the default readings (as the analysis finds it)."""
+    return forefronts([f.positions for f in traj.frames], traj.config.radii, traj.config.plane)
+
+
 def case_label(traj) -> str:
     """The case of a run: its kernel, and the roughness and friction where they are not the default."""
     parts = [traj.kernel]
-    gap = traj.method.backend_options.get("min_gap", MIN_GAP) if traj.kernel == "rpy-wall-lub" else None
+    gap = roughness(traj)
     if gap is not None and gap != MIN_GAP:
         parts.append(f"roughness {gap:g} a")
     if traj.params.slope_friction:
@@ -131,7 +141,7 @@ def circle_row(traj, advance: float = ADVANCE) -> tuple[dict, Drawn]:
     """What the study measures of one circle run at the displacement ``advance`` [R0], and what the
     figures draw."""
     r0 = float(traj.config.info["R"])
-    x = analyze_trajectory(traj).measures.front.x_front  # the readings' front [a_p], at every frame
+    x = forefront(traj)
     k = matched_frame((x - x[0]) / r0, advance)
     frames = traj.frames if k is None else traj.frames[: k + 1]
     res = analyze_trajectory(replace(traj, frames=frames))
@@ -214,7 +224,7 @@ def extend_run(folder: Path, advance: float = ADVANCE, tries: int = 3) -> None:
         traj = read_run(folder)
         if traj.config.name != "circle":
             return
-        x = analyze_trajectory(traj).measures.front.x_front / float(traj.config.info["R"])
+        x = forefront(traj) / float(traj.config.info["R"])
         t = traj.times
         if matched_frame(x - x[0], advance) is not None:
             return
@@ -238,7 +248,7 @@ def measure(root: Path, advance: float = ADVANCE) -> tuple[dict, dict]:
         row, kept = circle_row(traj, advance) if setup == "circle" else triangle_row(traj)
         key = f"{setup}/{case_label(traj)}"
         case = cases.setdefault(key, {"setup": setup, "kernel": traj.kernel, "replicas": 0, "runs": {}})
-        case["min_gap_a"] = traj.method.backend_options.get("min_gap", MIN_GAP) if traj.kernel == "rpy-wall-lub" else None
+        case["min_gap_a"] = roughness(traj)
         case["slope_friction"] = traj.params.slope_friction
         case["replicas"] += 1
         case["runs"][str(folder.relative_to(root))] = row
