@@ -19,14 +19,21 @@ Writes ``docs/falling/falling.json`` (every number docs/falling.md quotes: per r
 leaked share, torus and breakup; per N their means) and two figures there: ``falling_shapes.png``
 (one cloud of each N from the side as it falls) and ``falling_series.png`` (the ensemble means
 against the fall).
+
+The runs' hours survive a new machine without their trajectories: each finished run's measures and
+snapshots go to ``docs/falling/runs/<name>.npz`` (:class:`Measured`, committed, 0.1-0.4 MB each).  A run
+with a summary that matches its planned config is neither run again nor read; a run the plan changes
+(more spans, another step) is run or extended and measured anew.  Changing the measures themselves
+(the clustering's rule) needs the runs: delete the summaries and run again.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numba
@@ -42,7 +49,7 @@ from powdercloud.figures.falling import FallingMeans, fig_falling_cloud, fig_fal
 from powdercloud.figures.kit import Snapshot
 from powdercloud.integrators.rkc import DEFAULT_DELTA
 from powdercloud.params import PhysicalParams
-from powdercloud.runs.files import MANIFEST
+from powdercloud.runs.files import MANIFEST, atomic_write
 from powdercloud.validation.references import ball_speedup
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -61,6 +68,11 @@ CHECK = {"n": 300, "seed": 0, "step_factor": 0.5}
 """The convergence check: this cloud again with the step bound times ``step_factor``."""
 SNAPSHOT_FALLS = (0.0, 0.25, 0.5, 0.75, 1.0)
 """Snapshots of the shapes figure, as fractions of the fall."""
+SUMMARIES = ROOT / "docs" / "falling" / "runs"
+"""Where each finished run's :class:`Measured` is kept (``<name>.npz``; commit them): ``runs`` under the
+study's ``--out``."""
+SUMMARY_FORMAT = ("powdercloud-falling-summary", 1)
+"""The format of those files, written and read."""
 
 
 def step_bound(n: int, radius0: float, params: PhysicalParams) -> float:
@@ -99,10 +111,13 @@ def plan() -> dict[str, dict]:
     return out
 
 
-def run_missing(root: Path) -> None:
-    """Start or continue each run in ``root/<name>``: finished ones are left as they are, or extended
-    where the plan's end is later (frame for frame the longer run)."""
+def run_missing(root: Path, summaries: Path = SUMMARIES) -> None:
+    """Start or continue each run in ``root/<name>`` that has no summary of its planned config in
+    ``summaries``: finished ones are left as they are, or extended where the plan's end is later (frame
+    for frame the longer run)."""
     for name, config in plan().items():
+        if _kept(summaries / f"{name}.npz", config) is not None:
+            continue
         folder = root / name
         if (folder / MANIFEST).exists():
             runs.resume(folder, t_end_ms=config["run"]["t_end_ms"], progress=True)
@@ -110,15 +125,100 @@ def run_missing(root: Path) -> None:
             runs.start(config, folder, progress=True)
 
 
-def measure(root: Path) -> dict[str, tuple[FallingSeries, float]]:
-    """The falling measures (:func:`powdercloud.analysis.runs.falling_measures`) of every finished run,
-    with its largest particle radius [a_p]."""
+@dataclass(frozen=True)
+class Measured:
+    """What the study keeps of one finished run.
+
+    Attributes
+    ----------
+    config : dict
+        The planned config it ran (:func:`plan`'s).
+    series : FallingSeries
+        Its falling measures (:func:`powdercloud.analysis.runs.falling_measures`).
+    radius_max : float
+        Its largest particle radius [a_p].
+    snapshots : tuple of Snapshot
+        Its frames at :data:`SNAPSHOT_FALLS` of the fall it was followed over (positions [a_p]).
+    """
+
+    config: dict
+    series: FallingSeries
+    radius_max: float
+    snapshots: tuple[Snapshot, ...]
+
+
+def measured_run(folder: Path, config: dict) -> Measured:
+    """The :class:`Measured` of the finished run in ``folder``, planned as ``config``."""
+    traj = runs.read_run(folder)
+    m = falling_measures(traj)
+    shown = _followed(m)
+    snaps = []
+    for frac in SNAPSHOT_FALLS:
+        k = int(np.argmin(np.abs(shown.fall - frac * shown.fall.max())))
+        snaps.append(Snapshot(traj.frames[k].positions, traj.config.radii, float(traj.times[k]), fall=float(shown.fall[k])))
+    return Measured(config, m, float(traj.config.radii.max()), tuple(snaps))
+
+
+def write_measured(measured: Measured, path: Path) -> None:
+    """Keep ``measured`` in ``path`` (an ``.npz``: the config, series and snapshots' times as JSON, exact
+    to the last digit; the snapshots' positions and the radii as float32, for the figure only)."""
+    meta = {
+        "format": list(SUMMARY_FORMAT),
+        "config": measured.config,
+        "series": measured.series.to_dict(),
+        "radius_max": measured.radius_max,
+        "snapshots": [{"time": s.time, "fall": s.fall} for s in measured.snapshots],
+    }
+    buffer = io.BytesIO()
+    np.savez_compressed(
+        buffer,
+        meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
+        positions=np.stack([s.positions for s in measured.snapshots]).astype(np.float32),
+        radii=np.asarray(measured.snapshots[0].radii, dtype=np.float32),
+    )
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, buffer.getvalue())
+
+
+def load_measured(path: Path) -> Measured:
+    """The :class:`Measured` kept in ``path`` by :func:`write_measured`.
+
+    Raises
+    ------
+    ValueError
+        If the file is not a summary of this format.
+    """
+    with np.load(path, allow_pickle=False) as npz:
+        meta = json.loads(npz["meta"].tobytes().decode())
+        if tuple(meta.get("format", ())) != SUMMARY_FORMAT:
+            raise ValueError(f"{path} is not a falling-cloud summary of format {SUMMARY_FORMAT}; delete it and measure its run again")
+        positions, radii = npz["positions"].astype(np.float64), npz["radii"].astype(np.float64)
+    snaps = tuple(Snapshot(p, radii, s["time"], fall=s["fall"]) for p, s in zip(positions, meta["snapshots"], strict=True))
+    return Measured(meta["config"], FallingSeries.from_dict(meta["series"]), float(meta["radius_max"]), snaps)
+
+
+def _kept(path: Path, config: dict) -> Measured | None:
+    """The summary in ``path`` if there is one and it is of ``config``."""
+    if not path.exists():
+        return None
+    kept = load_measured(path)
+    return kept if kept.config == config else None
+
+
+def measure(root: Path, summaries: Path = SUMMARIES) -> dict[str, Measured]:
+    """Every planned run's :class:`Measured`: its summary where it has one of its planned config, else
+    measured from its finished run in ``root`` (and kept as its summary if the run reached its planned
+    end; a shorter run, as ``--draw-only`` finds one before its extension, is measured and not kept)."""
     out = {}
-    for name in plan():
+    for name, config in plan().items():
+        kept = _kept(summaries / f"{name}.npz", config)
         folder = root / name
-        if (folder / MANIFEST).exists() and runs.Run(folder).state == "finished":
-            traj = runs.read_run(folder)
-            out[name] = (falling_measures(traj), float(traj.config.radii.max()))
+        if kept is not None:
+            out[name] = kept
+        elif (folder / MANIFEST).exists() and (run := runs.Run(folder)).state == "finished":
+            out[name] = measured_run(folder, config)
+            if math.isclose(run.config.t_end_ms, config["run"]["t_end_ms"], rel_tol=1e-9):
+                write_measured(out[name], summaries / f"{name}.npz")
     return out
 
 
@@ -127,13 +227,13 @@ def _interval(values: list[float]) -> dict:
     return {"mean": est.value, "low": est.low, "high": est.high, "values": values}
 
 
-def summarise(measured: dict[str, tuple[FallingSeries, float]]) -> dict:
+def summarise(measured: dict[str, Measured]) -> dict:
     """Per run and per N: the numbers docs/falling.md quotes, and ``leak_exponent``, the slope of
     log(leaked share by 100 R0) against log N over the means per N."""
     per_run, per_n = {}, {}
-    for name, (m, radius_max) in measured.items():
-        n = int(name.split("-")[0][1:])
-        centres = m.radius0 - radius_max  # the ball the centres fill
+    for name, kept in measured.items():
+        n, m = int(name.split("-")[0][1:]), kept.series
+        centres = m.radius0 - kept.radius_max  # the ball the centres fill
         at_torus = m.events.torus_fall
         f = _followed(m)
         per_run[name] = {
@@ -195,25 +295,22 @@ def _mean_series(ms: list[FallingSeries], label: str) -> FallingMeans:
     return FallingMeans(label, fall, {k: b.mean for k, b in bands.items()}, {k: b.std for k, b in bands.items()})
 
 
-def draw(root: Path, measured: dict[str, dict], out: Path) -> None:
+def draw(measured: dict[str, Measured], out: Path) -> None:
     """The shapes figure (the first seed of each N) and the series figure (the means per N)."""
     for n in ENSEMBLES:
-        name = f"n{n}-s0"
-        if name not in measured:
+        kept = measured.get(f"n{n}-s0")
+        if kept is None:
             continue
-        traj = runs.read_run(root / name)
-        m, _ = measured[name]
-        shown = _followed(m)
-        snaps = []
-        for frac in SNAPSHOT_FALLS:
-            k = int(np.argmin(np.abs(shown.fall - frac * shown.fall.max())))
-            snaps.append(Snapshot(traj.frames[k].positions, traj.config.radii, float(traj.times[k]), fall=float(shown.fall[k])))
         fig_falling_cloud(
-            snaps, shown, m.radius0, title=f"A falling cloud of N = {n} (colours: its clusters; grey: leaked)", path=out / f"falling_shapes_n{n}"
+            kept.snapshots,
+            _followed(kept.series),
+            kept.series.radius0,
+            title=f"A falling cloud of N = {n} (colours: its clusters; grey: leaked)",
+            path=out / f"falling_shapes_n{n}",
         )
     groups = []
     for n in ENSEMBLES:
-        ms = [m for k, (m, _) in measured.items() if k.startswith(f"n{n}-") and not k.endswith("-fine")]
+        ms = [kept.series for k, kept in measured.items() if k.startswith(f"n{n}-") and not k.endswith("-fine")]
         if ms:
             groups.append(_mean_series(ms, f"N = {n} ({len(ms)} seeds)"))
     if groups:
@@ -236,13 +333,14 @@ def study_arguments(description: str, runs_folder: str) -> argparse.Namespace:
 
 def main() -> None:
     args = study_arguments(__doc__.splitlines()[0], "falling")
+    summaries = args.out / SUMMARIES.name
     if not args.draw_only:
-        run_missing(args.runs)
-    measured = measure(args.runs)
+        run_missing(args.runs, summaries)
+    measured = measure(args.runs, summaries)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "falling.json").write_text(json.dumps(json_ready(summarise(measured)), indent=1) + "\n")
-    draw(args.runs, measured, args.out)
-    print(f"wrote {args.out / 'falling.json'} and the figures there ({len(measured)} runs)")
+    draw(measured, args.out)
+    print(f"wrote {args.out / 'falling.json'} and the figures there ({len(measured)} runs; their summaries in {summaries})")
 
 
 if __name__ == "__main__":

@@ -4,6 +4,9 @@ their numbers and figures."""
 from __future__ import annotations
 
 import importlib.util
+import json
+import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +72,7 @@ def _study(name: str):
     path = Path(__file__).resolve().parent.parent / "studies" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(f"{name}_study", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # as an import does: a dataclass there resolves its annotations through it
     spec.loader.exec_module(module)
     return module
 
@@ -99,22 +103,40 @@ def test_falling_study_runs_measures_and_draws(tmp_path, monkeypatch):
     assert run["t_end_ms"] == pytest.approx(2 * study.FRAMES * run["frame_interval_ms"])
     assert sorted(plan) == ["n40-s0", "n40-s0-fine", "n40-s1"]
     assert plan["n40-s0-fine"]["run"]["dt_s"] == pytest.approx(0.5 * plan["n40-s0"]["run"]["dt_s"])
-    study.run_missing(tmp_path / "runs")
-    measured = study.measure(tmp_path / "runs")
+    kept = tmp_path / "summaries"
+    study.run_missing(tmp_path / "runs", kept)
+    measured = study.measure(tmp_path / "runs", kept)
     summary = study.summarise(measured)
     assert summary["per_n"]["40"]["runs"] == 2  # the convergence check is not a seed
     for row in summary["per_run"].values():
         assert row["speed_initial"] == pytest.approx(row["speed_reference"], rel=0.25)  # N = 40: a loose cloud
         assert 0 < row["fall_end"] < 2.4 * study.FALL
-    study.draw(tmp_path / "runs", measured, tmp_path / "out")
+    study.draw(measured, tmp_path / "out")
     for stem in ("falling_shapes_n40", "falling_series"):
         assert (tmp_path / "out" / f"{stem}.png").stat().st_size > 1000
+
+    # without the runs, the summaries give the same numbers to the last digit, and nothing is run again
+    assert sorted(p.stem for p in kept.iterdir()) == sorted(plan)
+    shutil.rmtree(tmp_path / "runs")
+    study.run_missing(tmp_path / "runs", kept)
+    assert not (tmp_path / "runs").exists()
+    again = study.measure(tmp_path / "runs", kept)
+    assert json.dumps(study.summarise(again)) == json.dumps(summary)
+    first = measured["n40-s0"].snapshots[-1]
+    assert again["n40-s0"].snapshots[-1].positions == pytest.approx(first.positions, abs=1e-4)
+    assert again["n40-s0"].snapshots[-1].fall == first.fall
+
+    # a longer plan makes its summaries stale: the runs are started again (here from nothing)
+    monkeypatch.setattr(study, "SPANS", {40: 3})
+    assert study.measure(tmp_path / "runs", kept) == {}
+    broken = kept / "n40-s1.npz"
+    np.savez(broken, meta=np.frombuffer(b'{"format": ["other", 1]}', dtype=np.uint8))
+    with pytest.raises(ValueError, match="not a falling-cloud summary"):
+        study.load_measured(broken)
 
 
 @pytest.fixture(scope="module")
 def falling_rules():
-    import sys
-
     studies = str(Path(__file__).resolve().parent.parent / "studies")
     sys.path.insert(0, studies)  # the study imports its sibling studies/falling.py
     try:
