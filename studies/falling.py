@@ -21,10 +21,11 @@ leaked share, torus and breakup; per N their means) and two figures there: ``fal
 against the fall).
 
 The runs' hours survive a new machine without their trajectories: each finished run's measures and
-snapshots go to ``docs/falling/runs/<name>.npz`` (:class:`Measured`, committed, 0.1-0.4 MB each).  A run
-with a summary that matches its planned config is neither run again nor read; a run the plan changes
-(more spans, another step) is run or extended and measured anew.  Changing the measures themselves
-(the clustering's rule) needs the runs: delete the summaries and run again.
+snapshots go to ``docs/falling/runs/<name>.npz`` (:class:`Measured`, committed: 0.03 MB at N = 300,
+0.22 MB at N = 3000).  A run with a summary that matches its planned config is neither run again nor
+read; a run the plan changes (more spans, another step) is run or extended and measured anew.
+Changing the measures themselves (the clustering's rule) needs the runs: delete the summaries and
+run again.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ from powdercloud.runs.files import MANIFEST, atomic_write
 from powdercloud.validation.references import ball_speedup
 
 ROOT = Path(__file__).resolve().parent.parent
-ENSEMBLES = {300: 4, 1000: 3, 3000: 2}
+ENSEMBLES = {300: 4, 1000: 3, 3000: 5}
 """N and the number of seeds of each."""
 FALL = 300.0
 """How far a cloud would fall at its initial speed [R0] in one span of its run."""
