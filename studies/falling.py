@@ -24,8 +24,8 @@ The runs' hours survive a new machine without their trajectories: each finished 
 snapshots go to ``docs/falling/runs/<name>.npz`` (:class:`Measured`, committed: 0.03 MB at N = 300,
 0.22 MB at N = 3000).  A run with a summary that matches its planned config is neither run again nor
 read; a run the plan changes (more spans, another step) is run or extended and measured anew.
-Changing the measures themselves (the clustering's rule) needs the runs: delete the summaries and
-run again.
+Changing the measures themselves (the clustering's rule) or the snapshots (:data:`SNAPSHOT_FALLS`)
+needs the runs, since a summary keeps what it was written with: delete the summaries and run again.
 """
 
 from __future__ import annotations

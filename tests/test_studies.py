@@ -1,5 +1,5 @@
-"""The study scripts beyond the paper (studies/beyond.py, external.py, falling_rules.py) on tiny runs:
-their numbers and figures."""
+"""The study scripts beyond the paper (studies/beyond.py, external.py, falling.py, falling_rules.py,
+wall.py) on tiny runs: their numbers, figures and kept summaries."""
 
 from __future__ import annotations
 
